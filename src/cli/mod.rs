@@ -1,0 +1,75 @@
+//! The command line: one file per subcommand, each parsing its arguments, calling the
+//! library and printing. No logic lives here.
+
+mod devices;
+mod estimate;
+mod fit;
+
+use crate::error::Result;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::process::ExitCode;
+
+/// Design-space exploration for an FPGA CNN accelerator that segments the road in LiDAR scans.
+#[derive(Debug, Parser)]
+#[command(name = "roadseg-dse", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Resources of a design point on its part, with a breakdown and the paper's Table II.
+    Estimate(estimate::Args),
+    /// Exit 0 when a design fits its part's budgets and clock limits, 1 when not.
+    Fit(fit::Args),
+    /// The part database: capacities and clock limits per speed grade.
+    Devices(devices::Args),
+}
+
+/// Output format of a report printed to stdout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    Table,
+    Json,
+    Csv,
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Estimate(a) => estimate::run(a),
+        Command::Fit(a) => fit::run(a),
+        Command::Devices(a) => devices::run(a),
+    }
+}
+
+/// Loads a design point and applies `--part` / `--speed-grade` overrides.
+pub(crate) fn load_point(
+    file: &std::path::Path,
+    part: Option<&str>,
+    grade: Option<&str>,
+) -> Result<(crate::config::DesignPoint, Option<crate::device::Part>)> {
+    let mut dp = crate::config::DesignPoint::load(file)?;
+    let part = part.map(crate::device::from_arg).transpose()?;
+    if let Some(p) = &part {
+        dp.target.part = p.name.clone();
+    }
+    if let Some(g) = grade {
+        dp.target.speed_grade = g.to_string();
+    }
+    if let Some(p) = &part {
+        if p.grade(&dp.target.speed_grade).is_none() {
+            return Err(crate::error::Error::Invalid(format!(
+                "--part {}: no speed grade {:?}; it has {} (choose one with --speed-grade)",
+                p.name,
+                dp.target.speed_grade,
+                p.grade_names().join(", ")
+            )));
+        }
+    } else if grade.is_some() {
+        dp.validate()
+            .map_err(|v| v.into_error(&file.display().to_string(), None))?;
+    }
+    Ok((dp, part))
+}

@@ -1,0 +1,3 @@
+//! Small helpers shared by every module: atomic file output.
+
+pub mod fsio;
