@@ -9,10 +9,12 @@
 pub mod arch;
 pub mod cli;
 pub mod config;
+pub mod datapath;
 pub mod device;
 pub mod error;
 pub mod estimate;
 pub mod evaluate;
+pub mod nn;
 pub mod reference;
 pub mod report;
 pub mod resources;
