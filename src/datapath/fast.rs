@@ -19,11 +19,11 @@
 //!
 //! The accumulator step and requantization are the reference's functions, per pixel.
 
-use super::arith::{fit64, requantize};
+use super::arith::{add_fit, fit64, limits, requantize};
 use super::reference::{accumulate, group_tree_sum};
 use super::{check_input, LayerStats, QLayer, QNetwork, QTensor, Run};
 use crate::arch::{LayerPlan, Plan};
-use crate::config::Overflow;
+use crate::config::{Overflow, Rounding};
 use crate::nn::conv::conv2d;
 use rayon::prelude::*;
 
@@ -169,124 +169,340 @@ fn group_sums_kernel(
     }
 }
 
-fn layer(
-    plan: &Plan,
-    lp: &LayerPlan,
-    ql: &QLayer,
-    x: &QTensor,
-    engine: Engine,
-) -> (QTensor, LayerStats, Method) {
-    let (h, w, f) = (x.h, x.w, ql.out_channels);
-    let a = plan.arith;
-    let e = &plan.engine;
-    let units = e.conv_units as usize;
-    let k = e.kernel as usize;
-    let groups = lp.in_groups as usize;
-    let cross_w = e.cross_tree.output_width();
-    let t0 = std::time::Instant::now();
-    let method = choose(plan, ql, x, engine);
-    let t_choose = t0.elapsed();
-    let shift = ql.shift();
-    let mut out = QTensor {
-        h,
-        w,
-        c: f,
-        frac: ql.output_frac,
-        data: vec![0; h * w * f],
-    };
-    // Accumulates one group's exact sums into a row's partial sums.
-    let acc_row = |g: usize, partial: &mut [i64], sums: &[i64]| {
+/// The accumulator step and requantization of a layer, with the Plan's widths copied
+/// out of the loops.
+#[derive(Debug, Clone, Copy)]
+struct Post {
+    cross_w: u32,
+    acc_bits: u32,
+    ov: Overflow,
+    shift: i32,
+    rounding: Rounding,
+    data_bits: u32,
+    relu: bool,
+}
+
+impl Post {
+    fn new(plan: &Plan, ql: &QLayer) -> Post {
+        Post {
+            cross_w: plan.engine.cross_tree.output_width(),
+            acc_bits: plan.arith.accumulator_bits,
+            ov: plan.arith.overflow,
+            shift: ql.shift(),
+            rounding: plan.arith.rounding,
+            data_bits: plan.arith.data_bits,
+            relu: ql.relu,
+        }
+    }
+
+    /// Adds one group's exact sums (pixels × F) into the partial sums.
+    fn accumulate(&self, g: usize, partial: &mut [i64], sums: &[i64], bias: &[i64]) {
+        let f = bias.len();
         for (pp, sp) in partial.chunks_exact_mut(f).zip(sums.chunks_exact(f)) {
-            for ((p, s), b) in pp.iter_mut().zip(sp).zip(&ql.bias) {
-                *p = accumulate(plan, g, *p, *b, fit64(*s, cross_w, a.overflow));
+            for ((p, s), b) in pp.iter_mut().zip(sp).zip(bias) {
+                let base = if g == 0 { *b } else { *p };
+                *p = add_fit(
+                    base,
+                    fit64(*s, self.cross_w, self.ov),
+                    self.acc_bits,
+                    self.ov,
+                );
             }
         }
-    };
-    let finish_row = |partial: &[i64], o: &mut [i32]| -> u64 {
+    }
+
+    /// Requantizes partial sums into output words; returns the saturation count.
+    fn finish(&self, partial: &[i64], out: &mut [i32]) -> u64 {
         let mut sat = 0;
-        for (p, v) in partial.iter().zip(o.iter_mut()) {
-            let (q, s) = requantize(*p, shift, a.rounding, a.data_bits, ql.relu);
-            *v = q;
+        for (p, o) in partial.iter().zip(out.iter_mut()) {
+            let (q, s) = requantize(*p, self.shift, self.rounding, self.data_bits, self.relu);
+            *o = q;
             sat += s as u64;
         }
         sat
-    };
-    let saturated: u64 = match method {
-        Method::TreeOrder => out
-            .data
-            .par_chunks_mut(w * f)
-            .enumerate()
-            .map(|(y, o)| {
-                let mut partial = vec![0i64; w * f];
-                for g in 0..groups {
-                    for xx in 0..w {
-                        for fi in 0..f {
-                            let s = group_tree_sum(plan, ql, x, y, xx, fi, g);
-                            let p = &mut partial[xx * f + fi];
-                            *p = accumulate(plan, g, *p, ql.bias[fi], s);
+    }
+
+    /// Bias + the only group's sums, accumulator, requantization, for a one-group layer.
+    /// Where every width is at most 62 bits and the shift is 0 … 62, the same arithmetic
+    /// runs in plain i64 with the modes decided once, outside the loop.
+    fn single(&self, sums: &[i64], bias: &[i64], out: &mut [i32]) -> u64 {
+        let fast = self.cross_w <= 62 && self.acc_bits <= 62 && (0..=62).contains(&self.shift);
+        if !fast {
+            let mut partial = vec![0i64; sums.len()];
+            self.accumulate(0, &mut partial, sums, bias);
+            return self.finish(&partial, out);
+        }
+        let r = if self.shift == 0 {
+            Rounding::Truncate
+        } else {
+            self.rounding
+        };
+        #[cfg(target_arch = "x86_64")]
+        if crate::nn::conv::Isa::detect() == crate::nn::conv::Isa::Avx512 {
+            // SAFETY: the CPU has AVX-512F/DQ (checked by detect).
+            return unsafe { self.single_avx512(r, sums, bias, out) };
+        }
+        self.single_portable(r, sums, bias, out)
+    }
+
+    /// [`Post::single`] compiled for AVX-512 (the same code, vectorized by the compiler).
+    ///
+    /// # Safety
+    /// The CPU has AVX-512F and AVX-512DQ.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2")]
+    unsafe fn single_avx512(
+        &self,
+        r: Rounding,
+        sums: &[i64],
+        bias: &[i64],
+        out: &mut [i32],
+    ) -> u64 {
+        self.single_portable(r, sums, bias, out)
+    }
+
+    #[inline(always)]
+    fn single_portable(&self, r: Rounding, sums: &[i64], bias: &[i64], out: &mut [i32]) -> u64 {
+        match (self.ov, r) {
+            (Overflow::Saturate, Rounding::Truncate) => {
+                self.single_i64::<false, 0>(sums, bias, out)
+            }
+            (Overflow::Saturate, Rounding::HalfUp) => self.single_i64::<false, 1>(sums, bias, out),
+            (Overflow::Saturate, Rounding::HalfEven) => {
+                self.single_i64::<false, 2>(sums, bias, out)
+            }
+            (Overflow::Wrap, Rounding::Truncate) => self.single_i64::<true, 0>(sums, bias, out),
+            (Overflow::Wrap, Rounding::HalfUp) => self.single_i64::<true, 1>(sums, bias, out),
+            (Overflow::Wrap, Rounding::HalfEven) => self.single_i64::<true, 2>(sums, bias, out),
+        }
+    }
+
+    /// [`Post::single`] in i64. With |bias| < 2^62 and the sum fitted to ≤ 62 bits,
+    /// bias + sum cannot overflow; half-up is ⌊(v + 2^(s−1)) / 2^s⌋ and half-even
+    /// ⌊(v + 2^(s−1) − 1 + (q₀ mod 2)) / 2^s⌋ with q₀ = ⌊v / 2^s⌋ (s ≥ 1), neither
+    /// overflowing since |v| < 2^61.
+    #[inline(always)]
+    fn single_i64<const WRAP: bool, const R: u8>(
+        &self,
+        sums: &[i64],
+        bias: &[i64],
+        out: &mut [i32],
+    ) -> u64 {
+        let f = bias.len();
+        let (clo, chi) = limits(self.cross_w);
+        let (alo, ahi) = limits(self.acc_bits);
+        let (lo, hi) = limits(self.data_bits);
+        let (csh, ash) = (64 - self.cross_w, 64 - self.acc_bits);
+        let s = self.shift as u32;
+        let half = if s > 0 { 1i64 << (s - 1) } else { 0 };
+        let relu = self.relu;
+        let mut sat = 0u64;
+        for (sp, op) in sums.chunks_exact(f).zip(out.chunks_exact_mut(f)) {
+            for ((x, b), o) in sp.iter().zip(bias).zip(op.iter_mut()) {
+                let v = if WRAP {
+                    let t = (*x << csh) >> csh;
+                    let v = *b + t;
+                    (v << ash) >> ash
+                } else {
+                    (*b + (*x).clamp(clo, chi)).clamp(alo, ahi)
+                };
+                let q = match R {
+                    0 => v >> s,
+                    1 => (v + half) >> s,
+                    _ => (v + half - 1 + ((v >> s) & 1)) >> s,
+                };
+                let q = if relu { q.max(0) } else { q };
+                let c = q.clamp(lo, hi);
+                sat += (c != q) as u64;
+                *o = c as i32;
+            }
+        }
+        sat
+    }
+}
+
+/// A network ready for the fast datapath: the plan, the words, and the weights packed
+/// for AMX when that engine will be used. Build it once and reuse it across scans.
+pub struct Datapath<'a> {
+    plan: &'a Plan,
+    q: &'a QNetwork,
+    engine: Engine,
+    #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+    packed: Vec<Option<super::amx::Packed>>,
+}
+
+impl<'a> Datapath<'a> {
+    pub fn new(plan: &'a Plan, q: &'a QNetwork, engine: Engine) -> Datapath<'a> {
+        #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+        let packed = {
+            let a = &plan.arith;
+            let use_amx = matches!(engine, Engine::Auto | Engine::Amx)
+                && amx_available()
+                && super::amx_supports(a.data_bits, a.weight_bits);
+            q.layers
+                .iter()
+                .map(|ql| {
+                    use_amx.then(|| {
+                        super::amx::Packed::new(
+                            &ql.weights,
+                            ql.in_channels,
+                            ql.out_channels,
+                            q.kernel,
+                            plan.engine.conv_units as usize,
+                            a.data_bits,
+                            a.weight_bits,
+                        )
+                    })
+                })
+                .collect()
+        };
+        Datapath {
+            plan,
+            q,
+            engine,
+            #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+            packed,
+        }
+    }
+
+    /// Runs the network on quantized input words; also returns each layer's method.
+    pub fn run(&self, input: &QTensor, keep_all: bool) -> (Run, Vec<Method>) {
+        check_input(self.plan, input);
+        let mut layers = Vec::new();
+        let mut stats = Vec::new();
+        let mut methods = Vec::new();
+        let mut cur = input.clone();
+        for (i, (lp, ql)) in self.plan.layers.iter().zip(&self.q.layers).enumerate() {
+            let (o, s, m) = self.layer(i, lp, ql, &cur);
+            stats.push(s);
+            methods.push(m);
+            if keep_all {
+                layers.push(o.clone());
+            }
+            cur = o;
+        }
+        if !keep_all {
+            layers.push(cur);
+        }
+        (Run { layers, stats }, methods)
+    }
+
+    fn layer(
+        &self,
+        i: usize,
+        lp: &LayerPlan,
+        ql: &QLayer,
+        x: &QTensor,
+    ) -> (QTensor, LayerStats, Method) {
+        let plan = self.plan;
+        let (h, w, f) = (x.h, x.w, ql.out_channels);
+        let e = &plan.engine;
+        let units = e.conv_units as usize;
+        let k = e.kernel as usize;
+        let groups = lp.in_groups as usize;
+        let method = choose(plan, ql, x, self.engine);
+        let post = Post::new(plan, ql);
+        let mut out = QTensor {
+            h,
+            w,
+            c: f,
+            frac: ql.output_frac,
+            data: vec![0; h * w * f],
+        };
+        let saturated: u64 = match method {
+            Method::TreeOrder => out
+                .data
+                .par_chunks_mut(w * f)
+                .enumerate()
+                .map(|(y, o)| {
+                    let mut partial = vec![0i64; w * f];
+                    for g in 0..groups {
+                        for xx in 0..w {
+                            for fi in 0..f {
+                                let s = group_tree_sum(plan, ql, x, y, xx, fi, g);
+                                let p = &mut partial[xx * f + fi];
+                                *p = accumulate(plan, g, *p, ql.bias[fi], s);
+                            }
                         }
                     }
+                    post.finish(&partial, o)
+                })
+                .sum(),
+            Method::F64 | Method::I64 => {
+                let mut partial = vec![0i64; h * w * f];
+                for g in 0..groups {
+                    let sums = group_sums_kernel(ql, x, k, units, g, method);
+                    partial
+                        .par_chunks_mut(w * f)
+                        .zip(sums.par_chunks(w * f))
+                        .for_each(|(p, s)| post.accumulate(g, p, s, &ql.bias));
                 }
-                finish_row(&partial, o)
-            })
-            .sum(),
-        Method::F64 | Method::I64 => {
-            let mut partial = vec![0i64; h * w * f];
-            for g in 0..groups {
-                let sums = group_sums_kernel(ql, x, k, units, g, method);
-                partial
-                    .par_chunks_mut(w * f)
-                    .zip(sums.par_chunks(w * f))
-                    .for_each(|(p, s)| acc_row(g, p, s));
-            }
-            out.data
-                .par_chunks_mut(w * f)
-                .zip(partial.par_chunks(w * f))
-                .map(|(o, p)| finish_row(p, o))
-                .sum()
-        }
-        Method::Amx => {
-            #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
-            {
-                let al =
-                    super::amx::Layer::new(x, &ql.weights, f, k, units, a.data_bits, a.weight_bits);
-                if std::env::var_os("DP_TIME").is_some() {
-                    eprintln!("choose {:?} prep {:?}", t_choose, t0.elapsed());
-                }
-                debug_assert_eq!(al.groups(), groups);
                 out.data
                     .par_chunks_mut(w * f)
-                    .enumerate()
-                    .map(|(y, o)| {
-                        super::amx::with_tiles(|| {
-                            let mut partial = vec![0i64; w * f];
-                            let mut sums = vec![0i64; w * f];
-                            for g in 0..groups {
-                                al.row_sums(g, y, &mut sums);
-                                acc_row(g, &mut partial, &sums);
-                            }
-                            finish_row(&partial, o)
-                        })
-                    })
+                    .zip(partial.par_chunks(w * f))
+                    .map(|(o, p)| post.finish(p, o))
                     .sum()
             }
-            #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
-            unreachable!("AMX is only chosen where it exists")
-        }
-    };
-    if std::env::var_os("DP_TIME").is_some() {
-        eprintln!("layer total {:?}", t0.elapsed());
+            Method::Amx => {
+                #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+                {
+                    let fresh;
+                    let packed = match self.packed.get(i).and_then(Option::as_ref) {
+                        Some(p) => p,
+                        None => {
+                            let a = &plan.arith;
+                            fresh = super::amx::Packed::new(
+                                &ql.weights,
+                                ql.in_channels,
+                                f,
+                                k,
+                                units,
+                                a.data_bits,
+                                a.weight_bits,
+                            );
+                            &fresh
+                        }
+                    };
+                    debug_assert_eq!(packed.groups(), groups);
+                    let input = super::amx::Input::new(x, packed);
+                    out.data
+                        .par_chunks_mut(w * f)
+                        .enumerate()
+                        .map(|(y, o)| {
+                            super::amx::with_tiles(|| {
+                                let mut sums = vec![0i64; w * f];
+                                if groups == 1 {
+                                    packed.row_sums(&input, 0, y, &mut sums);
+                                    return post.single(&sums, &ql.bias, o);
+                                }
+                                let mut partial = vec![0i64; w * f];
+                                for g in 0..groups {
+                                    packed.row_sums(&input, g, y, &mut sums);
+                                    post.accumulate(g, &mut partial, &sums, &ql.bias);
+                                }
+                                post.finish(&partial, o)
+                            })
+                        })
+                        .sum()
+                }
+                #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
+                {
+                    let _ = i;
+                    unreachable!("AMX is only chosen where it exists")
+                }
+            }
+        };
+        let stats = LayerStats {
+            outputs: (h * w * f) as u64,
+            saturated,
+        };
+        (out, stats, method)
     }
-    let stats = LayerStats {
-        outputs: (h * w * f) as u64,
-        saturated,
-    };
-    (out, stats, method)
 }
 
 /// Runs the network with the fastest exact engine ([`Engine::Auto`]).
 pub fn run(plan: &Plan, q: &QNetwork, input: &QTensor, keep_all: bool) -> Run {
-    run_with(plan, q, input, keep_all, Engine::Auto).0
+    Datapath::new(plan, q, Engine::Auto).run(input, keep_all).0
 }
 
 /// Runs the network with a chosen engine; also returns the method each layer used.
@@ -297,22 +513,5 @@ pub fn run_with(
     keep_all: bool,
     engine: Engine,
 ) -> (Run, Vec<Method>) {
-    check_input(plan, input);
-    let mut layers = Vec::new();
-    let mut stats = Vec::new();
-    let mut methods = Vec::new();
-    let mut cur = input.clone();
-    for (lp, ql) in plan.layers.iter().zip(&q.layers) {
-        let (o, s, m) = layer(plan, lp, ql, &cur, engine);
-        stats.push(s);
-        methods.push(m);
-        if keep_all {
-            layers.push(o.clone());
-        }
-        cur = o;
-    }
-    if !keep_all {
-        layers.push(cur);
-    }
-    (Run { layers, stats }, methods)
+    Datapath::new(plan, q, engine).run(input, keep_all)
 }

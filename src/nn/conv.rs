@@ -210,104 +210,150 @@ unsafe fn row<T: Copy + Default, M: Mac<T>, const NF: usize>(
     }
 }
 
-/// Explicit AVX-512 blocks for the float types: `MP` pixels × 4 registers of filters
-/// (24 accumulators + 4 weight vectors + 1 broadcast of the 32 zmm registers).
+/// Explicit AVX-512 kernels for the float types. A block is `P` pixels × `NV` vector
+/// registers of filters (6 × 4: 24 accumulators + 4 weights + 1 broadcast of the 32 zmm
+/// registers). The K·K·C reduction runs in chunks of at most [`KC`] steps within a
+/// kernel row, so a chunk's weights (≤ 32 KiB) stay in L1 while every pixel block of the
+/// row passes over them; partial sums wait in a row buffer between chunks.
+#[cfg(target_arch = "x86_64")]
+macro_rules! kernel {
+    ($row:ident, $block:ident, $e:ty, $lanes:expr, $zero:ident, $load:ident, $splat:ident, $fma:ident, $store:ident) => {
+        /// # Safety
+        /// `x` points at the first input of pixel 0 of the block for this chunk, pixels
+        /// `c` elements apart; `w` at the chunk's first weight vector (`NV`·lanes
+        /// elements per step); `acc` at pixel 0's partial sums, pixels `astride` apart.
+        #[target_feature(enable = "avx512f,fma")]
+        #[inline]
+        unsafe fn $block<const NV: usize, const P: usize>(
+            x: *const $e,
+            c: usize,
+            steps: usize,
+            w: *const $e,
+            acc_ptr: *mut $e,
+            astride: usize,
+            first: bool,
+        ) {
+            const L: usize = $lanes;
+            let mut acc = [[$zero(); NV]; P];
+            if !first {
+                for (p, a) in acc.iter_mut().enumerate() {
+                    for (j, v) in a.iter_mut().enumerate() {
+                        *v = $load(acc_ptr.add(p * astride + j * L));
+                    }
+                }
+            }
+            for t in 0..steps {
+                let wt = w.add(t * NV * L);
+                let mut wv = [$zero(); NV];
+                for (j, v) in wv.iter_mut().enumerate() {
+                    *v = $load(wt.add(j * L));
+                }
+                for (p, a) in acc.iter_mut().enumerate() {
+                    let xv = $splat(*x.add(p * c + t));
+                    for j in 0..NV {
+                        a[j] = $fma(xv, wv[j], a[j]);
+                    }
+                }
+            }
+            for (p, a) in acc.iter().enumerate() {
+                for (j, v) in a.iter().enumerate() {
+                    $store(acc_ptr.add(p * astride + j * L), *v);
+                }
+            }
+        }
+
+        /// One output row for one filter block of `NV` vectors, into `acc` (W × NV·lanes).
+        ///
+        /// # Safety
+        /// As `super::row`; `w` holds K·K·C steps of NV·lanes weights.
+        #[target_feature(enable = "avx512f,fma")]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn rowblock<const NV: usize, const P: usize>(
+            base: *const $e,
+            rs: usize,
+            c: usize,
+            k: usize,
+            w_out: usize,
+            w: *const $e,
+            acc: *mut $e,
+        ) {
+            let nf = NV * $lanes;
+            let kc = k * c;
+            let mut first = true;
+            for ky in 0..k {
+                let mut t0 = 0;
+                while t0 < kc {
+                    let steps = KC.min(kc - t0);
+                    let wc = w.add((ky * kc + t0) * nf);
+                    let xr = base.add(ky * rs + t0);
+                    let mut x0 = 0;
+                    while x0 + P <= w_out {
+                        $block::<NV, P>(xr.add(x0 * c), c, steps, wc, acc.add(x0 * nf), nf, first);
+                        x0 += P;
+                    }
+                    while x0 < w_out {
+                        $block::<NV, 1>(xr.add(x0 * c), c, steps, wc, acc.add(x0 * nf), nf, first);
+                        x0 += 1;
+                    }
+                    first = false;
+                    t0 += steps;
+                }
+            }
+        }
+
+        /// # Safety
+        /// As `super::row` with `packed` blocks of 4 · lanes filters.
+        #[target_feature(enable = "avx512f,fma")]
+        #[allow(clippy::too_many_arguments)]
+        pub unsafe fn $row(
+            xp: &[$e],
+            wp: usize,
+            c: usize,
+            k: usize,
+            y: usize,
+            w_out: usize,
+            f: usize,
+            packed: &[Vec<$e>],
+            out: &mut [$e],
+        ) {
+            const L: usize = $lanes;
+            let nf = 4 * L;
+            let rs = wp * c;
+            let base = xp.as_ptr().add(y * rs);
+            let mut acc: Vec<$e> = vec![0 as $e; w_out * nf];
+            for (b, wb) in packed.iter().enumerate() {
+                let fv = nf.min(f - b * nf);
+                let nv = fv.div_ceil(L);
+                // Repack the block's weights to `nv` vectors per step when it is narrower.
+                let narrow;
+                let wptr = if nv == 4 {
+                    wb.as_ptr()
+                } else {
+                    narrow = wb.chunks_exact(nf).flat_map(|s| s[..nv * L].iter().copied()).collect::<Vec<$e>>();
+                    narrow.as_ptr()
+                };
+                let a = acc.as_mut_ptr();
+                match nv {
+                    4 => rowblock::<4, 6>(base, rs, c, k, w_out, wptr, a),
+                    3 => rowblock::<3, 6>(base, rs, c, k, w_out, wptr, a),
+                    2 => rowblock::<2, 12>(base, rs, c, k, w_out, wptr, a),
+                    _ => rowblock::<1, 12>(base, rs, c, k, w_out, wptr, a),
+                }
+                let anf = nv * L;
+                for xx in 0..w_out {
+                    out[xx * f + b * nf..xx * f + b * nf + fv].copy_from_slice(&acc[xx * anf..xx * anf + fv]);
+                }
+            }
+        }
+    };
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use std::arch::x86_64::*;
 
-    macro_rules! kernel {
-        ($row:ident, $block:ident, $e:ty, $lanes:expr, $zero:ident, $load:ident, $splat:ident, $fma:ident, $store:ident) => {
-            /// # Safety
-            /// As `super::block` with NF = 4 · lanes; the CPU has AVX-512F.
-            #[target_feature(enable = "avx512f,fma")]
-            #[inline]
-            #[allow(clippy::too_many_arguments)]
-            unsafe fn $block<const P: usize>(
-                x: *const $e,
-                row_stride: usize,
-                c: usize,
-                k: usize,
-                w: *const $e,
-                out: *mut $e,
-                out_stride: usize,
-                f_valid: usize,
-            ) {
-                const L: usize = $lanes;
-                const NF: usize = 4 * L;
-                let mut acc = [[$zero(); 4]; P];
-                let kc = k * c;
-                for ky in 0..k {
-                    let xr = x.add(ky * row_stride);
-                    let wr = w.add(ky * kc * NF);
-                    for t in 0..kc {
-                        let wt = wr.add(t * NF);
-                        let w0 = $load(wt);
-                        let w1 = $load(wt.add(L));
-                        let w2 = $load(wt.add(2 * L));
-                        let w3 = $load(wt.add(3 * L));
-                        for (p, a) in acc.iter_mut().enumerate() {
-                            let xv = $splat(*xr.add(p * c + t));
-                            a[0] = $fma(xv, w0, a[0]);
-                            a[1] = $fma(xv, w1, a[1]);
-                            a[2] = $fma(xv, w2, a[2]);
-                            a[3] = $fma(xv, w3, a[3]);
-                        }
-                    }
-                }
-                for (p, a) in acc.iter().enumerate() {
-                    let o = out.add(p * out_stride);
-                    if f_valid == NF {
-                        for (j, v) in a.iter().enumerate() {
-                            $store(o.add(j * L), *v);
-                        }
-                    } else {
-                        let mut tmp = [0 as $e; NF];
-                        for (j, v) in a.iter().enumerate() {
-                            $store(tmp.as_mut_ptr().add(j * L), *v);
-                        }
-                        std::ptr::copy_nonoverlapping(tmp.as_ptr(), o, f_valid);
-                    }
-                }
-            }
-
-            /// # Safety
-            /// As `super::row` with NF = 4 · lanes; the CPU has AVX-512F and FMA.
-            #[target_feature(enable = "avx512f,fma")]
-            #[allow(clippy::too_many_arguments)]
-            pub unsafe fn $row(
-                xp: &[$e],
-                wp: usize,
-                c: usize,
-                k: usize,
-                y: usize,
-                w_out: usize,
-                f: usize,
-                packed: &[Vec<$e>],
-                out: &mut [$e],
-            ) {
-                const MP: usize = super::MP;
-                let nf = 4 * $lanes;
-                let rs = wp * c;
-                let base = xp.as_ptr().add(y * rs);
-                for (b, wb) in packed.iter().enumerate() {
-                    let fv = nf.min(f - b * nf);
-                    let o = out.as_mut_ptr().add(b * nf);
-                    let mut x0 = 0;
-                    while x0 < w_out {
-                        let xs = if x0 + MP > w_out && w_out >= MP { w_out - MP } else { x0 };
-                        if xs + MP <= w_out {
-                            $block::<MP>(base.add(xs * c), rs, c, k, wb.as_ptr(), o.add(xs * f), f, fv);
-                            x0 = xs + MP;
-                        } else {
-                            $block::<1>(base.add(xs * c), rs, c, k, wb.as_ptr(), o.add(xs * f), f, fv);
-                            x0 = xs + 1;
-                        }
-                    }
-                }
-            }
-        };
-    }
+    /// Reduction steps per chunk: 128 × 256 bytes of weights = 32 KiB.
+    const KC: usize = 128;
 
     kernel!(
         row_f32,
@@ -320,6 +366,14 @@ mod avx512 {
         _mm512_fmadd_ps,
         _mm512_storeu_ps
     );
+}
+
+/// The f64 kernel shares the structure; it lives in its own module so the two
+/// instantiations of the macro do not collide.
+#[cfg(target_arch = "x86_64")]
+mod avx512d {
+    use std::arch::x86_64::*;
+    const KC: usize = 128;
     kernel!(
         row_f64,
         block_f64,
@@ -382,7 +436,7 @@ impl<T: 'static> Explicit512 for T {
                 let packed =
                     std::slice::from_raw_parts(packed.as_ptr() as *const Vec<f64>, packed.len());
                 let out = std::slice::from_raw_parts_mut(out.as_mut_ptr() as *mut f64, out.len());
-                avx512::row_f64(xp, wp, c, k, y, w_out, f, packed, out);
+                avx512d::row_f64(xp, wp, c, k, y, w_out, f, packed, out);
                 return true;
             }
         }
