@@ -227,7 +227,7 @@ mod tests {
         assert_eq!(frac_bits(1.0, 16), 14);
         assert_eq!(frac_bits(0.999, 16), 15);
         assert_eq!(frac_bits(255.0, 16), 7);
-        assert_eq!(frac_bits(255.0, 8), -1);
+        assert_eq!(frac_bits(255.0, 8), -2); // 255 · 2^−1 = 127.5 does not fit 127
         assert_eq!(frac_bits(0.0, 8), 7);
         for (r, b) in [(3.7, 12), (1000.0, 10), (0.01, 16), (127.0, 8)] {
             let f = frac_bits(r, b);
