@@ -16,7 +16,7 @@ pub struct Args {
     #[arg(long)]
     part: Option<String>,
     /// Speed grade on the part (default: the file's).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     speed_grade: Option<String>,
     /// table, json or csv (csv: the breakdown, one component per row).
     #[arg(long, value_enum, default_value = "table")]

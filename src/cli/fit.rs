@@ -15,7 +15,7 @@ pub struct Args {
     #[arg(long)]
     part: Option<String>,
     /// Speed grade on the part (default: the file's).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     speed_grade: Option<String>,
     /// table or json.
     #[arg(long, value_enum, default_value = "table")]
