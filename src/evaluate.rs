@@ -38,7 +38,7 @@ pub fn evaluate(dp: &DesignPoint, part: Option<Part>) -> Result<Evaluation> {
         &dp.target.budget_pct,
         plan.clock_mhz,
     );
-    let timing = sim::closed_form(&plan);
+    let timing = timing(&plan);
     Ok(Evaluation {
         plan,
         part,
@@ -47,4 +47,9 @@ pub fn evaluate(dp: &DesignPoint, part: Option<Part>) -> Result<Evaluation> {
         fit,
         timing,
     })
+}
+
+/// The timing model every evaluation uses (the sweep's too).
+pub fn timing(plan: &Plan) -> Timing {
+    sim::closed_form(plan)
 }

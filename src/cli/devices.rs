@@ -24,7 +24,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         }
         Format::Csv => {
             println!("part,family,lut,ff,dsp,bram36,uram,speed_grade,dsp_fmax_mhz,bram_fmax_mhz,uram_fmax_mhz");
-            for p in &parts {
+            for p in parts {
                 for g in &p.speed_grades {
                     println!(
                         "{},{},{},{},{},{},{},{},{},{},{}",
@@ -55,7 +55,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 "DSP fmax (MHz) by grade",
                 "BRAM fmax (MHz) by grade",
             ]);
-            for p in &parts {
+            for p in parts {
                 let by = |f: &dyn Fn(&crate::device::SpeedGrade) -> f64| {
                     p.speed_grades
                         .iter()

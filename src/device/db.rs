@@ -75,8 +75,13 @@ const ALL3: &[&str] = &["-3", "-2", "-1"];
 const G21: &[&str] = &["-2", "-1"];
 const G2: &[&str] = &["-2"];
 
-/// Every part the tool knows, in the order `devices` lists them.
-pub fn builtin() -> Vec<PartSpec> {
+/// Every part the tool knows, in the order `devices` lists them (built once).
+pub fn builtin() -> &'static [PartSpec] {
+    static PARTS: std::sync::OnceLock<Vec<PartSpec>> = std::sync::OnceLock::new();
+    PARTS.get_or_init(parts)
+}
+
+fn parts() -> Vec<PartSpec> {
     use Family::*;
     vec![
         part(

@@ -148,21 +148,31 @@ impl PartSpec {
 }
 
 /// Finds a database part by name, case-insensitively (with or without the "xc" prefix).
-pub fn lookup(name: &str) -> Option<Part> {
-    let want = name.trim().to_ascii_lowercase();
-    let bare = want.strip_prefix("xc").unwrap_or(&want).to_string();
-    builtin().into_iter().find(|p| {
-        let n = p.name.to_ascii_lowercase();
-        n == want || n.strip_prefix("xc").unwrap_or(&n) == bare
-    })
+pub fn lookup(name: &str) -> Option<&'static Part> {
+    fn bare(s: &str) -> &str {
+        let s = s.trim();
+        match s.get(..2) {
+            Some(p) if p.eq_ignore_ascii_case("xc") => &s[2..],
+            _ => s,
+        }
+    }
+    let want = bare(name);
+    builtin()
+        .iter()
+        .find(|p| bare(&p.name).eq_ignore_ascii_case(want))
 }
 
 /// The part a target names: its inline custom part when the names match, else the database entry.
 pub fn resolve(t: &Target) -> std::result::Result<Part, String> {
+    resolve_ref(t).map(Clone::clone)
+}
+
+/// Like `resolve`, without copying the part.
+pub fn resolve_ref(t: &Target) -> std::result::Result<&Part, String> {
     if let Some(c) = &t.custom_part {
         c.check()?;
         if c.name.eq_ignore_ascii_case(&t.part) {
-            return Ok(c.clone());
+            return Ok(c);
         }
     }
     lookup(&t.part).ok_or_else(|| {
@@ -187,7 +197,7 @@ pub fn from_arg(arg: &str) -> Result<Part> {
         spec.check().map_err(|m| Error::input(arg, m))?;
         return Ok(spec);
     }
-    lookup(arg).ok_or_else(|| {
+    lookup(arg).cloned().ok_or_else(|| {
         Error::Invalid(format!(
             "--part {arg:?}: unknown part; `roadseg-dse devices` lists the known ones, or pass a part TOML file"
         ))
