@@ -10,6 +10,7 @@ pub mod arch;
 pub mod cli;
 pub mod config;
 pub mod device;
+pub mod dse;
 pub mod error;
 pub mod estimate;
 pub mod evaluate;

@@ -89,7 +89,7 @@ fn point(p: &P) -> DesignPoint {
 }
 
 fn res(dp: &DesignPoint) -> roadseg_dse::resources::Resources {
-    estimate(&Plan::new(dp), &lookup(&dp.target.part).unwrap()).total
+    estimate(&Plan::new(dp), lookup(&dp.target.part).unwrap()).total
 }
 
 proptest! {

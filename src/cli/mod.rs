@@ -4,6 +4,8 @@
 mod devices;
 mod estimate;
 mod fit;
+mod plot;
+mod sweep;
 
 use crate::error::Result;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -25,6 +27,10 @@ pub enum Command {
     Fit(fit::Args),
     /// The part database: capacities and clock limits per speed grade.
     Devices(devices::Args),
+    /// Evaluate every point of a sweep file; write points, Pareto front, summary and plots.
+    Sweep(sweep::Args),
+    /// Redraw the plots of a finished sweep from its report folder.
+    Plot(plot::Args),
 }
 
 /// Output format of a report printed to stdout.
@@ -41,6 +47,8 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Estimate(a) => estimate::run(a),
         Command::Fit(a) => fit::run(a),
         Command::Devices(a) => devices::run(a),
+        Command::Sweep(a) => sweep::run(a),
+        Command::Plot(a) => plot::run(a),
     }
 }
 

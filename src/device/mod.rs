@@ -164,7 +164,7 @@ pub fn lookup(name: &str) -> Option<&'static Part> {
 
 /// The part a target names: its inline custom part when the names match, else the database entry.
 pub fn resolve(t: &Target) -> std::result::Result<Part, String> {
-    resolve_ref(t).map(Clone::clone)
+    resolve_ref(t).cloned()
 }
 
 /// Like `resolve`, without copying the part.

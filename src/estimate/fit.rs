@@ -127,7 +127,7 @@ mod tests {
         let p = lookup("xcku115").unwrap();
         let f = check_fit(
             &used(4480.0, 1513.0),
-            &p,
+            p,
             p.grade("-2").unwrap(),
             &BudgetPct::default(),
             350.0,
@@ -143,7 +143,7 @@ mod tests {
             dsp: 50.0,
             ..BudgetPct::default()
         };
-        let f = check_fit(&used(4480.0, 3000.0), &p, p.grade("-2").unwrap(), &b, 350.0);
+        let f = check_fit(&used(4480.0, 3000.0), p, p.grade("-2").unwrap(), &b, 350.0);
         assert!(!f.fits);
         let names: Vec<_> = f.violations.iter().map(|v| v.resource.as_str()).collect();
         assert_eq!(names, vec!["dsp", "bram36"]);
@@ -155,7 +155,7 @@ mod tests {
     fn clock_above_fmax_is_a_violation() {
         let p = lookup("xcku115").unwrap();
         let g = p.grade("-1").unwrap();
-        let f = check_fit(&used(10.0, 10.0), &p, g, &BudgetPct::default(), 600.0);
+        let f = check_fit(&used(10.0, 10.0), p, g, &BudgetPct::default(), 600.0);
         let clocks: Vec<_> = f
             .violations
             .iter()

@@ -197,7 +197,7 @@ mod tests {
     fn paper() -> Estimate {
         estimate(
             &Plan::new(&DesignPoint::paper()),
-            &lookup("xcku115").unwrap(),
+            lookup("xcku115").unwrap(),
         )
     }
 

@@ -2,5 +2,8 @@
 
 pub mod csv;
 pub mod json;
+pub mod plots;
+pub mod sweep;
+pub mod sweep_plots;
 pub mod table;
 pub mod text;

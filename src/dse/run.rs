@@ -1,0 +1,77 @@
+//! A sweep from file to report folder: points.csv streamed, then pareto.csv,
+//! summary.md, summary.json and the plots, all staged and swapped into place at the end.
+
+use super::spec::SweepSpec;
+use super::summary::{self, Summary};
+use super::sweep::{self, CsvSink};
+use crate::error::{Error, Result};
+use crate::util::fsio::{write_atomic, StagedDir};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// Options of a sweep run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub max_points: u64,
+    /// Draw a progress bar on stderr (only when it is a terminal).
+    pub progress: bool,
+}
+
+/// Runs `spec` and writes its report folder; returns the summary and the folder.
+pub fn run_to_dir(spec: &SweepSpec, opts: &RunOptions) -> Result<(Summary, PathBuf)> {
+    // Refuse an oversized sweep before touching the disk.
+    let total = sweep::check_size(spec, opts.max_points)?;
+    let staged = StagedDir::new(&opts.out)?;
+    let points_path = staged.path("points.csv");
+    let pname = opts.out.join("points.csv").display().to_string();
+    let file = std::fs::File::create(&points_path).map_err(|e| Error::io(&pname, e))?;
+    let mut sink = CsvSink::new(
+        std::io::BufWriter::with_capacity(1 << 20, file),
+        spec,
+        &pname,
+    )?;
+
+    let bar = (opts.progress && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new(total);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} points  {per_sec}  eta {eta}",
+            )
+            .expect("valid template"),
+        );
+        b
+    });
+    let progress = |done: u64| {
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    };
+    let outcome = sweep::run(spec, opts.max_points, &mut sink, &progress)?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    sink.finish()?;
+
+    let summary = summary::build(spec, &outcome);
+    let mut pareto = sweep::csv_header(spec).join(",");
+    pareto.push('\n');
+    pareto.push_str(&sweep::csv_rows(spec, &outcome.front));
+    write_atomic(&staged.path("pareto.csv"), pareto.as_bytes())?;
+    write_atomic(
+        &staged.path("summary.json"),
+        crate::report::sweep::json(&summary).as_bytes(),
+    )?;
+    write_atomic(
+        &staged.path("summary.md"),
+        crate::report::sweep::markdown(&summary).as_bytes(),
+    )?;
+    crate::report::sweep_plots::draw_all(&staged.path(""))?;
+    let dir = staged.commit()?;
+    Ok((summary, dir))
+}
+
+/// The default report folder of a sweep: `reports/<name>/`.
+pub fn default_out(spec: &SweepSpec) -> PathBuf {
+    Path::new("reports").join(&spec.name)
+}

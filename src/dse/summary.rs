@@ -1,0 +1,345 @@
+//! What a sweep report says, as data: counts, invalid reasons, the best point per
+//! objective, the front, where the paper's design stands, and what the plots need.
+//! Written as `summary.json`; `plot DIR` reads it back.
+
+use super::record::{self, Record};
+use super::spec::{Metric, SweepSpec};
+use super::sweep::Outcome;
+use crate::arch::Plan;
+use crate::config::DesignPoint;
+use crate::resources::Resources;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// One design point as reports show it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointSummary {
+    pub index: Option<u64>,
+    pub label: String,
+    /// Axis values (short names), as strings.
+    pub params: BTreeMap<String, String>,
+    pub part: String,
+    pub resources: Resources,
+    pub utilization: Resources,
+    pub cycles: u64,
+    pub latency_ms: f64,
+    pub fps: f64,
+    pub gops: f64,
+    pub dsp_efficiency: f64,
+    pub fits: bool,
+    pub feasible: bool,
+    pub violations: String,
+}
+
+impl PointSummary {
+    pub fn from_record(spec: &SweepSpec, r: &Record, label: String) -> PointSummary {
+        let dp = record::point_at(spec, r.index);
+        let params = spec
+            .axes
+            .iter()
+            .zip(super::space::decode(spec, r.index))
+            .map(|(a, vi)| (a.param.short.to_string(), a.values[vi].to_string()))
+            .collect();
+        Self::build(Some(r.index), label, params, &dp, r)
+    }
+
+    fn build(
+        index: Option<u64>,
+        label: String,
+        params: BTreeMap<String, String>,
+        dp: &DesignPoint,
+        r: &Record,
+    ) -> PointSummary {
+        let part = crate::device::resolve_ref(&dp.target)
+            .map(|p| p.name.clone())
+            .unwrap_or_else(|_| dp.target.part.clone());
+        PointSummary {
+            index,
+            label,
+            params,
+            part,
+            resources: r.resources,
+            utilization: r.utilization,
+            cycles: r.cycles,
+            latency_ms: r.latency_ms,
+            fps: r.fps,
+            gops: r.gops,
+            dsp_efficiency: r.dsp_efficiency,
+            fits: r.fits,
+            feasible: r.feasible(),
+            violations: r.violation_list(),
+        }
+    }
+}
+
+/// A front point that dominates the paper's design, and by how much (per objective, %).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Dominator {
+    pub index: u64,
+    /// Relative change against the paper's design for each objective metric, in %.
+    pub change_pct: BTreeMap<String, f64>,
+}
+
+/// The paper's design against the sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PaperStanding {
+    /// What the paper reports (Table II, 16.9 ms).
+    pub reported_latency_ms: f64,
+    pub reported_resources: Resources,
+    /// The paper's design through this tool's models, with the sweep's budgets.
+    pub model: PointSummary,
+    /// No feasible front point dominates it.
+    pub on_front: bool,
+    /// Front points that dominate it (most improved first, at most 10).
+    pub dominated_by: Vec<Dominator>,
+    pub dominated_count: usize,
+}
+
+/// A part's capacity and budget limits, for the plots' lines.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PartLimits {
+    pub name: String,
+    pub capacity: Resources,
+    pub limits: Resources,
+}
+
+/// Cycles of one layer of a chosen point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LayerCycles {
+    pub layer: u32,
+    pub passes: u32,
+    pub cycles: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InvalidReason {
+    pub field: String,
+    pub count: u64,
+    pub example: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Best {
+    pub objective: String,
+    pub point: PointSummary,
+}
+
+/// Everything `summary.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub name: String,
+    pub description: String,
+    pub file: String,
+    pub objectives: Vec<String>,
+    pub objective_metrics: Vec<String>,
+    pub constraints: BTreeMap<String, f64>,
+    pub axes: Vec<(String, Vec<String>)>,
+    pub total: u64,
+    pub evaluated: u64,
+    pub invalid_count: u64,
+    pub feasible: u64,
+    pub front_size: usize,
+    pub seconds: f64,
+    pub invalid: Vec<InvalidReason>,
+    pub best: Vec<Best>,
+    /// The front (at most `FRONT_IN_JSON` points; pareto.csv has all).
+    pub front: Vec<PointSummary>,
+    pub paper: Option<PaperStanding>,
+    pub parts: Vec<PartLimits>,
+    /// The point whose per-layer cycles are plotted (the best of the first objective).
+    pub per_layer_point: Option<u64>,
+    pub per_layer: Vec<LayerCycles>,
+    /// Bit-accurate validation of the best front points, when asked for.
+    #[serde(default)]
+    pub validation: Vec<serde_json::Value>,
+}
+
+/// Front points listed in summary.json.
+pub const FRONT_IN_JSON: usize = 1000;
+
+/// The per-layer cycles of a point, from the timing model.
+pub fn per_layer(plan: &Plan) -> Vec<LayerCycles> {
+    let per_pass = plan.stream_cycles_per_pass();
+    plan.layers
+        .iter()
+        .map(|l| LayerCycles {
+            layer: l.index,
+            passes: l.passes,
+            cycles: l.passes as u64 * per_pass,
+        })
+        .collect()
+}
+
+fn paper_standing(spec: &SweepSpec, o: &Outcome) -> Option<PaperStanding> {
+    let mut dp = DesignPoint::paper();
+    dp.target.budget_pct = spec.base.target.budget_pct.clone();
+    let r = record::evaluate_point(&dp, u64::MAX, &spec.constraints);
+    let key = r.key(&spec.objectives);
+    let n = spec.objectives.len();
+    let mut doms: Vec<(f64, Dominator)> = o
+        .front
+        .iter()
+        .filter(|f| super::pareto::dominates(&f.key(&spec.objectives), &key, n))
+        .map(|f| {
+            let change: BTreeMap<String, f64> = spec
+                .objectives
+                .iter()
+                .map(|ob| {
+                    let (a, b) = (f.metric(ob.metric), r.metric(ob.metric));
+                    let pct = if b != 0.0 { (a / b - 1.0) * 100.0 } else { 0.0 };
+                    (ob.metric.key().to_string(), pct)
+                })
+                .collect();
+            // Most improved: the largest summed improvement over the objectives.
+            let score: f64 = spec
+                .objectives
+                .iter()
+                .map(|ob| {
+                    let c = change[ob.metric.key()];
+                    if ob.maximize {
+                        c
+                    } else {
+                        -c
+                    }
+                })
+                .sum();
+            (
+                score,
+                Dominator {
+                    index: f.index,
+                    change_pct: change,
+                },
+            )
+        })
+        .collect();
+    doms.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.index.cmp(&b.1.index)));
+    let paper = crate::reference::paper();
+    Some(PaperStanding {
+        reported_latency_ms: paper.latency_ms,
+        reported_resources: paper.resources,
+        model: PointSummary::build(
+            None,
+            "paper design (model)".into(),
+            BTreeMap::new(),
+            &dp,
+            &r,
+        ),
+        on_front: doms.is_empty(),
+        dominated_count: doms.len(),
+        dominated_by: doms.into_iter().take(10).map(|d| d.1).collect(),
+    })
+}
+
+/// The parts the sweep touches, with capacities and the budget limits.
+fn parts(spec: &SweepSpec) -> Vec<PartLimits> {
+    let mut names: Vec<String> = vec![spec.base.target.part.clone()];
+    if let Some(a) = spec.axes.iter().find(|a| a.param.short == "part") {
+        names = a.values.iter().map(|v| v.to_string()).collect();
+    }
+    let b = &spec.base.target.budget_pct;
+    let pct = Resources {
+        lut: b.lut,
+        ff: b.ff,
+        dsp: b.dsp,
+        bram36: b.bram36,
+        uram: b.uram,
+    };
+    names
+        .iter()
+        .filter_map(|n| {
+            let mut t = spec.base.target.clone();
+            t.part = n.clone();
+            crate::device::resolve_ref(&t).ok().map(|p| {
+                let capacity = p.capacity();
+                PartLimits {
+                    name: p.name.clone(),
+                    capacity,
+                    limits: capacity.map(|k, c| c * pct.get(k) / 100.0),
+                }
+            })
+        })
+        .collect()
+}
+
+/// Builds the summary of a finished sweep.
+pub fn build(spec: &SweepSpec, o: &Outcome) -> Summary {
+    let best: Vec<Best> = spec
+        .objectives
+        .iter()
+        .zip(&o.best)
+        .filter_map(|(ob, b)| {
+            b.map(|r| Best {
+                objective: ob.describe(),
+                point: PointSummary::from_record(spec, &r, format!("best {}", ob.metric.key())),
+            })
+        })
+        .collect();
+    let per_layer_point = o.best.first().copied().flatten().map(|r| r.index);
+    let per_layer = per_layer_point
+        .map(|i| per_layer(&Plan::new(&record::point_at(spec, i))))
+        .unwrap_or_default();
+    let mut constraints = BTreeMap::new();
+    if let Some(v) = spec.constraints.max_latency_ms {
+        constraints.insert("max_latency_ms".into(), v);
+    }
+    if let Some(v) = spec.constraints.min_fps {
+        constraints.insert("min_fps".into(), v);
+    }
+    Summary {
+        name: spec.name.clone(),
+        description: spec.description.clone(),
+        file: spec.file.clone(),
+        objectives: spec.objectives.iter().map(|o| o.describe()).collect(),
+        objective_metrics: spec
+            .objectives
+            .iter()
+            .map(|o| o.metric.key().to_string())
+            .collect(),
+        constraints,
+        axes: spec
+            .axes
+            .iter()
+            .map(|a| {
+                (
+                    a.param.short.to_string(),
+                    a.values.iter().map(|v| v.to_string()).collect(),
+                )
+            })
+            .collect(),
+        total: o.total,
+        evaluated: o.evaluated,
+        invalid_count: o.invalid.values().map(|c| c.count).sum(),
+        feasible: o.feasible,
+        front_size: o.front.len(),
+        seconds: o.seconds,
+        invalid: o
+            .invalid
+            .iter()
+            .map(|(f, c)| InvalidReason {
+                field: f.clone(),
+                count: c.count,
+                example: c.example.clone(),
+            })
+            .collect(),
+        best,
+        front: o
+            .front
+            .iter()
+            .take(FRONT_IN_JSON)
+            .map(|r| PointSummary::from_record(spec, r, format!("front #{}", r.index)))
+            .collect(),
+        paper: paper_standing(spec, o),
+        parts: parts(spec),
+        per_layer_point,
+        per_layer,
+        validation: Vec::new(),
+    }
+}
+
+/// The metric keys a summary's objectives use, parsed back.
+pub fn objective_metrics(s: &Summary) -> Vec<Metric> {
+    s.objective_metrics
+        .iter()
+        .filter_map(|m| Metric::parse(m))
+        .collect()
+}
