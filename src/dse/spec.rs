@@ -222,6 +222,16 @@ impl SweepSpec {
                 ))
             }
         };
+        let is_custom = base
+            .target
+            .custom_part
+            .as_ref()
+            .is_some_and(|c| c.name.eq_ignore_ascii_case(&base.target.part));
+        if !is_custom {
+            if let Some(p) = crate::device::lookup(&base.target.part) {
+                base.target.part = p.name.clone();
+            }
+        }
         if let Some(b) = raw.budget_pct {
             base.target.budget_pct = b;
             base.validate()
@@ -243,7 +253,27 @@ impl SweepSpec {
             if axes.iter().any(|a| a.param.name == param.name) {
                 return Err(at(&key, format!("{} is swept twice", param.name)));
             }
-            let values = axis_values(param, raw_v).map_err(|m| at(&key, m))?;
+            let mut values = axis_values(param, raw_v).map_err(|m| at(&key, m))?;
+            if param.short == "part" {
+                // Database parts by their canonical names; a custom part by its own.
+                for v in values.iter_mut() {
+                    if let Value::Text(t) = v {
+                        let custom = base.target.custom_part.as_ref().map(|c| c.name.as_str());
+                        if custom.is_some_and(|c| c.eq_ignore_ascii_case(t)) {
+                            continue;
+                        }
+                        match crate::device::lookup(t) {
+                            Some(p) => *t = p.name.clone(),
+                            None => {
+                                return Err(at(
+                                    &key,
+                                    format!("unknown part {t:?}; `roadseg-dse devices` lists the known ones"),
+                                ))
+                            }
+                        }
+                    }
+                }
+            }
             axes.push(Axis { param, values });
         }
 

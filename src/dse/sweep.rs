@@ -183,21 +183,27 @@ pub fn csv_header(spec: &SweepSpec) -> Vec<String> {
     h
 }
 
+/// A number as CSV text: integers as integers, others rounded to 6 decimals in their
+/// shortest form (ryu), so rows stay short and identical from run to run.
 fn num(out: &mut String, v: f64) {
-    use std::fmt::Write as _;
     if v.is_infinite() {
-        out.push_str("inf");
+        out.push_str(if v > 0.0 { "inf" } else { "-inf" });
     } else if v.fract() == 0.0 && v.abs() < 1e15 {
-        let _ = write!(out, "{}", v as i64);
+        out.push_str(itoa::Buffer::new().format(v as i64));
     } else {
-        let _ = write!(out, "{v:.6}");
+        let r = (v * 1e6).round() / 1e6;
+        if r.fract() == 0.0 && r.abs() < 1e15 {
+            out.push_str(itoa::Buffer::new().format(r as i64));
+        } else {
+            out.push_str(ryu::Buffer::new().format(r));
+        }
     }
 }
 
 /// One CSV row (no quoting needed: every field is a number, a name or a `;` list).
 pub fn csv_row(spec: &SweepSpec, r: &Record, out: &mut String) {
     use std::fmt::Write as _;
-    let _ = write!(out, "{}", r.index);
+    out.push_str(itoa::Buffer::new().format(r.index));
     let mut part = spec.base.target.part.as_str();
     let mut grade = spec.base.target.speed_grade.as_str();
     for (a, vi) in spec.axes.iter().zip(super::space::decode(spec, r.index)) {
@@ -209,7 +215,6 @@ pub fn csv_row(spec: &SweepSpec, r: &Record, out: &mut String) {
             }
         }
     }
-    let part = crate::device::lookup(part).map_or(part, |p| p.name.as_str());
     let _ = write!(out, ",{part},{grade}");
     for k in crate::resources::Kind::ALL {
         out.push(',');
@@ -219,7 +224,8 @@ pub fn csv_row(spec: &SweepSpec, r: &Record, out: &mut String) {
         out.push(',');
         num(out, r.utilization.get(k));
     }
-    let _ = write!(out, ",{}", r.cycles);
+    out.push(',');
+    out.push_str(itoa::Buffer::new().format(r.cycles));
     for v in [r.latency_ms, r.fps, r.gops, r.dsp_efficiency] {
         out.push(',');
         num(out, v);
