@@ -4,6 +4,7 @@
 mod devices;
 mod estimate;
 mod fit;
+mod optimize;
 mod plot;
 mod sweep;
 
@@ -31,6 +32,8 @@ pub enum Command {
     Sweep(sweep::Args),
     /// Redraw the plots of a finished sweep from its report folder.
     Plot(plot::Args),
+    /// The best design of a sweep's space as an integer linear program, and its memory placement.
+    Optimize(optimize::Args),
 }
 
 /// Output format of a report printed to stdout.
@@ -49,6 +52,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Devices(a) => devices::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Optimize(a) => optimize::run(a),
     }
 }
 

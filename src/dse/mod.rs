@@ -1,8 +1,10 @@
 //! Design-space exploration: sweep files, their expansion, parallel evaluation, Pareto
 //! fronts, and the ILP optimizer.
 
+pub mod optimize;
 pub mod params;
 pub mod pareto;
+pub mod placement;
 pub mod record;
 pub mod run;
 pub mod space;
