@@ -13,6 +13,7 @@ pub mod device;
 pub mod error;
 pub mod estimate;
 pub mod evaluate;
+pub mod lidar;
 pub mod reference;
 pub mod report;
 pub mod resources;

@@ -4,6 +4,7 @@
 mod devices;
 mod estimate;
 mod fit;
+mod scans;
 
 use crate::error::Result;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -25,6 +26,8 @@ pub enum Command {
     Fit(fit::Args),
     /// The part database: capacities and clock limits per speed grade.
     Devices(devices::Args),
+    /// LiDAR scans: synthetic KITTI-format scans, inspection, projection pictures.
+    Scans(scans::Args),
 }
 
 /// Output format of a report printed to stdout.
@@ -41,6 +44,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Estimate(a) => estimate::run(a),
         Command::Fit(a) => fit::run(a),
         Command::Devices(a) => devices::run(a),
+        Command::Scans(a) => scans::run(a),
     }
 }
 
