@@ -43,7 +43,7 @@ proptest! {
         let mut n = 0usize;
         for (k, q) in pts.iter().enumerate() {
             let r = rings.ring[k];
-            let az = (q.y as f64).atan2(q.x as f64).to_degrees();
+            let az = projection::azimuth_deg(q);
             let (Some(j), true) = (cfg.column_of(az), r >= 0) else { continue };
             let i = r as usize;
             n += 1;

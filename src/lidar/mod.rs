@@ -6,15 +6,27 @@
 //!
 //! Typical use (the inference and training code build on exactly this):
 //! ```no_run
-//! use roadseg_dse::lidar::{kitti, projection, postprocess, metrics, bev};
-//! let pts = kitti::read_bin(std::path::Path::new("000000.bin")).unwrap();
+//! use roadseg_dse::lidar::{self, bev, kitti, labels, metrics, postprocess, projection};
+//! # fn main() -> roadseg_dse::Result<()> {
+//! // A real scan: the network input and what maps cells back to points.
+//! let pts = kitti::read_bin(std::path::Path::new("000000.bin"))?;
 //! let proj = projection::project(&pts, &projection::ProjectionConfig::default());
-//! // proj.channels: Array3<f32> [16, 64, 256], the network input (before normalization).
-//! let road = proj.mask.mapv(|m| if m { 1.0f32 } else { 0.0 }); // a network's road scores
-//! let mask = postprocess::road_polygon_bev(&proj, &road, 0.5);
-//! let gt = bev::BevMask::empty();
-//! let m = metrics::evaluate(&[metrics::Sample::new(mask.to_probability(), gt.clone())]).unwrap();
-//! println!("MaxF {:.2} %", 100.0 * m.max_f);
+//! assert_eq!(proj.channels.shape(), &[16, 64, 256]);
+//!
+//! // A synthetic scan with labels and its exact BEV ground truth.
+//! let scene = lidar::generate_scene(7, &lidar::SceneParams::default());
+//! let scan = lidar::scan(&scene, &lidar::hdl64::Sensor::default(), 7);
+//! let proj = projection::project(&scan.points, &Default::default());
+//! let target = labels::road_target(&proj, &scan.labels); // [64, 256], 1.0 = road cell
+//!
+//! // A network's per-cell road scores → BEV road mask → KITTI metrics.
+//! let scores = target.clone();
+//! let soft = postprocess::road_probability_bev(&proj, &scores, 16)?;
+//! let m = metrics::evaluate(&[metrics::Sample::new(soft, scene.bev_ground_truth())])?;
+//! println!("MaxF {:.2} %, AP {:.2} %", 100.0 * m.max_f, 100.0 * m.ap);
+//! let _hard: bev::BevMask = postprocess::road_polygon_bev(&proj, &scores)?;
+//! # Ok(())
+//! # }
 //! ```
 
 pub mod bev;

@@ -43,7 +43,8 @@ pub const NO_POINT: u32 = u32::MAX;
 pub enum RingMode {
     /// From the file order: KITTI stores the rings one after another, each starting at the
     /// `seam_deg` azimuth and turning counter-clockwise; a new ring starts where the azimuth
-    /// crosses the seam again (after at least half a turn) or jumps back by more than 5°.
+    /// crosses the seam forward again (after at least 10° of progress, to ignore jitter) or
+    /// jumps back by 5°…150°. A ring with no return at all cannot be seen in the file.
     ScanOrder,
     /// From the elevation angle: the nearest of `elevations_deg` (HDL-64E S2 by default).
     Elevation,
@@ -120,14 +121,20 @@ impl ProjectionConfig {
         self.resolution_deg * self.cols as f64
     }
 
-    /// Column of an azimuth (degrees), `None` outside the window. Column 0 is the left edge.
+    /// Column of an azimuth (degrees, as `azimuth_deg` gives it), `None` outside the
+    /// window. Column 0 is the left edge.
     pub fn column_of(&self, azimuth_deg: f64) -> Option<usize> {
-        let d = wrap180(self.centre_deg - azimuth_deg) + 0.5 * self.fov_deg();
-        if d < 0.0 {
-            return None;
-        }
-        let j = (d / self.resolution_deg).floor();
-        (j < self.cols as f64).then_some(j as usize)
+        let (c, half, inv) = self.column_terms();
+        column_from(azimuth_deg, c, half, inv, self.cols)
+    }
+
+    /// (centre wrapped to [-180, 180), half FOV, 1 / resolution): what `column_from` needs.
+    fn column_terms(&self) -> (f64, f64, f64) {
+        (
+            wrap180(self.centre_deg),
+            0.5 * self.fov_deg(),
+            1.0 / self.resolution_deg,
+        )
     }
 
     /// Azimuth of the centre of column `j` (degrees).
@@ -139,6 +146,36 @@ impl ProjectionConfig {
 /// Wraps an angle to [-180, 180) degrees.
 pub fn wrap180(a: f64) -> f64 {
     (a + 180.0).rem_euclid(360.0) - 180.0
+}
+
+/// `wrap180` for a in [-540, 540) without a division (the projection's hot loop).
+#[inline]
+fn wrap180_near(a: f64) -> f64 {
+    if a >= 180.0 {
+        a - 360.0
+    } else if a < -180.0 {
+        a + 360.0
+    } else {
+        a
+    }
+}
+
+/// Column of azimuth `az` (degrees in [-180, 180]) for a window centred at `centre` (in
+/// [-180, 180)) of half width `half`, 1/resolution `inv_res`, `cols` columns.
+#[inline]
+fn column_from(az: f64, centre: f64, half: f64, inv_res: f64, cols: usize) -> Option<usize> {
+    let d = wrap180_near(centre - az) + half;
+    if d < 0.0 {
+        return None;
+    }
+    let j = (d * inv_res).floor();
+    (j < cols as f64).then_some(j as usize)
+}
+
+/// Azimuth of a point, atan2(y, x) in degrees (computed in f32, the points' precision).
+#[inline]
+pub fn azimuth_deg(p: &Point) -> f64 {
+    (p.y.atan2(p.x) as f64).to_degrees()
 }
 
 /// Rings of a scan: each point's ring (top ring 0), or -1 when it has none.
@@ -159,26 +196,23 @@ pub fn assign_rings(points: &[Point], cfg: &ProjectionConfig) -> Rings {
 
 /// Rings from the file order (see `RingMode::ScanOrder`).
 pub fn rings_by_scan_order(points: &[Point], seam_deg: f64) -> Rings {
-    use std::f64::consts::PI;
     let mut ring = Vec::with_capacity(points.len());
     if points.is_empty() {
         return Rings { ring, found: 0 };
     }
-    let seam = seam_deg.to_radians();
-    let rel = |p: &Point| {
-        let a = (p.y as f64).atan2(p.x as f64) - seam;
-        (a + PI).rem_euclid(2.0 * PI) - PI
-    };
-    let back = 5f64.to_radians();
+    let seam = wrap180(seam_deg);
+    let rel = |p: &Point| wrap180_near(azimuth_deg(p) - seam);
     let mut r = 0i32;
     let mut rotated = 0.0f64;
     let mut prev = rel(&points[0]);
     ring.push(0);
     for p in &points[1..] {
         let a = rel(p);
-        let delta = (a - prev + PI).rem_euclid(2.0 * PI) - PI;
-        let crossed = prev < 0.0 && a >= 0.0 && delta < 0.5 * PI && rotated > PI;
-        let jumped_back = delta < -back && delta > -0.5 * PI;
+        let delta = wrap180_near(a - prev);
+        // Crossing the seam forward ends a ring; right after a ring starts, jitter around
+        // the seam (KITTI has a few backward steps) must not count, hence 10° of progress.
+        let crossed = prev < 0.0 && a >= 0.0 && delta > 0.0 && rotated > 10.0;
+        let jumped_back = delta < -5.0 && delta > -150.0;
         if crossed || jumped_back {
             r += 1;
             rotated = 0.0;
@@ -215,8 +249,8 @@ pub fn rings_by_elevation(points: &[Point], elev_deg: &[f64]) -> Rings {
         e[0] - 0.5
     };
     for p in points {
-        let h = ((p.x as f64).powi(2) + (p.y as f64).powi(2)).sqrt();
-        let el = (p.z as f64).atan2(h).to_degrees();
+        // f32 like the points themselves (and twice as fast as f64 here).
+        let el = (p.z.atan2((p.x * p.x + p.y * p.y).sqrt()) as f64).to_degrees();
         if n == 0 || el > top || el < bot {
             ring.push(-1);
             continue;
@@ -313,26 +347,19 @@ pub fn project_with_rings(points: &[Point], rings: &Rings, cfg: &ProjectionConfi
     let mut count = Array2::<u32>::zeros((rows, cols));
     let mut in_window = 0usize;
     if ok {
-        let half = 0.5 * cfg.fov_deg();
-        let inv_res = 1.0 / cfg.resolution_deg;
+        let (centre, half, inv_res) = cfg.column_terms();
+        let counts = count.as_slice_mut().expect("standard layout");
         for (k, p) in points.iter().enumerate() {
             let r = rings.ring.get(k).copied().unwrap_or(-1);
             if r < 0 || r as usize >= rows {
                 continue;
             }
-            let az = (p.y as f64).atan2(p.x as f64).to_degrees();
-            let d = wrap180(cfg.centre_deg - az) + half;
-            if d < 0.0 {
+            let Some(j) = column_from(azimuth_deg(p), centre, half, inv_res, cols) else {
                 continue;
-            }
-            let j = (d * inv_res).floor();
-            if j >= cols as f64 {
-                continue;
-            }
-            let cell = r as usize * cols + j as usize;
+            };
+            let cell = r as usize * cols + j;
             in_window += 1;
-            let c = &mut count.as_slice_mut().expect("standard layout")[cell];
-            *c += 1;
+            counts[cell] += 1;
             let lo = low_slot[cell];
             if lo == u32::MAX || p.z < points[lo as usize].z {
                 low_slot[cell] = k as u32;

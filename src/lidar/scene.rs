@@ -763,6 +763,43 @@ fn place_objects(scene: &mut Scene, p: &SceneParams, rng: &mut Rng, u_ego: f64) 
             reflectance: rng.range(0.1, 0.5),
         });
     }
+    // Far background (tree lines, distant buildings) 45–85 m out, with gaps and none across
+    // the road: every laser, even the top one at +2°, gets returns over most of the turn,
+    // as in KITTI's scans.
+    let mut a = rng.range(0.0, 10.0);
+    while a < 360.0 {
+        let width = rng.range(5.0, 20.0);
+        if rng.chance(0.6) {
+            let dist = rng.range(45.0, 85.0);
+            let mid = (a + 0.5 * width).to_radians();
+            let (x, y) = (dist * mid.cos(), dist * mid.sin());
+            let (_, u) = road.coords(x, y);
+            if u.abs() > half + 8.0 {
+                let half_l = dist * (0.5 * width).to_radians().tan();
+                let g = gz(scene, x, y);
+                let tree = rng.chance(0.6);
+                objs.push(Object {
+                    kind: "background".into(),
+                    shape: Shape::Box {
+                        cx: x,
+                        cy: y,
+                        yaw: mid + 0.5 * PI,
+                        half_l,
+                        half_w: 2.0,
+                        z0: g - 1.0,
+                        z1: g + rng.range(6.0, 18.0),
+                    },
+                    material: if tree {
+                        Material::Foliage
+                    } else {
+                        Material::Wall
+                    },
+                    reflectance: rng.range(0.2, 0.45),
+                });
+            }
+        }
+        a += width;
+    }
     // Nothing may stand on the sensor itself.
     objs.retain(|o| {
         let (cx, cy, r) = o.shape.footprint();
