@@ -14,6 +14,7 @@ pub mod dse;
 pub mod error;
 pub mod estimate;
 pub mod evaluate;
+pub mod lidar;
 pub mod reference;
 pub mod report;
 pub mod resources;

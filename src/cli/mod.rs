@@ -7,6 +7,7 @@ mod fit;
 mod optimize;
 mod plot;
 mod sweep;
+mod scans;
 
 use crate::error::Result;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -34,6 +35,8 @@ pub enum Command {
     Plot(plot::Args),
     /// The best design of a sweep's space as an integer linear program, and its memory placement.
     Optimize(optimize::Args),
+    /// LiDAR scans: synthetic KITTI-format scans, inspection, projection pictures.
+    Scans(scans::Args),
 }
 
 /// Output format of a report printed to stdout.
@@ -53,6 +56,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Sweep(a) => sweep::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Optimize(a) => optimize::run(a),
+        Command::Scans(a) => scans::run(a),
     }
 }
 
