@@ -6,8 +6,8 @@ mod estimate;
 mod fit;
 mod optimize;
 mod plot;
-mod sweep;
 mod scans;
+mod sweep;
 
 use crate::error::Result;
 use clap::{Parser, Subcommand, ValueEnum};
