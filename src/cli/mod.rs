@@ -4,6 +4,10 @@
 mod devices;
 mod estimate;
 mod fit;
+mod optimize;
+mod plot;
+mod scans;
+mod sweep;
 
 use crate::error::Result;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -25,6 +29,14 @@ pub enum Command {
     Fit(fit::Args),
     /// The part database: capacities and clock limits per speed grade.
     Devices(devices::Args),
+    /// Evaluate every point of a sweep file; write points, Pareto front, summary and plots.
+    Sweep(sweep::Args),
+    /// Redraw the plots of a finished sweep from its report folder.
+    Plot(plot::Args),
+    /// The best design of a sweep's space as an integer linear program, and its memory placement.
+    Optimize(optimize::Args),
+    /// LiDAR scans: synthetic KITTI-format scans, inspection, projection pictures.
+    Scans(scans::Args),
 }
 
 /// Output format of a report printed to stdout.
@@ -41,6 +53,10 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Estimate(a) => estimate::run(a),
         Command::Fit(a) => fit::run(a),
         Command::Devices(a) => devices::run(a),
+        Command::Sweep(a) => sweep::run(a),
+        Command::Plot(a) => plot::run(a),
+        Command::Optimize(a) => optimize::run(a),
+        Command::Scans(a) => scans::run(a),
     }
 }
 
