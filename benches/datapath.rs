@@ -23,13 +23,22 @@ fn paper(c: &mut Criterion) {
     let net = Network::from_plan(&plan);
     let w = Weights::he(&net, 1);
     let x = input(&net);
-    let q = datapath::calibrate(&plan, &w, std::slice::from_ref(&x), datapath::Method::MaxAbs);
+    let q = datapath::calibrate(
+        &plan,
+        &w,
+        std::slice::from_ref(&x),
+        datapath::Method::MaxAbs,
+    );
     let qn = datapath::QNetwork::new(&plan, &w, &q).unwrap();
     let (qx, _) = qn.quantize_input(&plan, &x);
     let dp = fast::Datapath::new(&plan, &qn, fast::Engine::Auto);
     let mut g = c.benchmark_group("paper_scan_15.57GMAC");
-    g.sample_size(10).measurement_time(Duration::from_secs(4)).warm_up_time(Duration::from_secs(1));
-    g.bench_function("float_reference", |b| b.iter(|| forward(&net, &w, &x, false)));
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(4))
+        .warm_up_time(Duration::from_secs(1));
+    g.bench_function("float_reference", |b| {
+        b.iter(|| forward(&net, &w, &x, false))
+    });
     g.bench_function("fixed_datapath", |b| b.iter(|| dp.run(&qx, false)));
     g.finish();
 }
@@ -45,13 +54,27 @@ fn small(c: &mut Criterion) {
     let net = Network::from_plan(&plan);
     let w = Weights::he(&net, 2);
     let x = input(&net);
-    let q = datapath::calibrate(&plan, &w, std::slice::from_ref(&x), datapath::Method::MaxAbs);
+    let q = datapath::calibrate(
+        &plan,
+        &w,
+        std::slice::from_ref(&x),
+        datapath::Method::MaxAbs,
+    );
     let qn = datapath::QNetwork::new(&plan, &w, &q).unwrap();
     let (qx, _) = qn.quantize_input(&plan, &x);
     let mut g = c.benchmark_group("small_2_layers");
-    g.sample_size(10).measurement_time(Duration::from_secs(2)).warm_up_time(Duration::from_millis(300));
-    g.bench_function("reference", |b| b.iter(|| reference::run(&plan, &qn, &qx, false)));
-    for (name, e) in [("auto", fast::Engine::Auto), ("f64", fast::Engine::F64), ("i64", fast::Engine::I64), ("tree_order", fast::Engine::TreeOrder)] {
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(2))
+        .warm_up_time(Duration::from_millis(300));
+    g.bench_function("reference", |b| {
+        b.iter(|| reference::run(&plan, &qn, &qx, false))
+    });
+    for (name, e) in [
+        ("auto", fast::Engine::Auto),
+        ("f64", fast::Engine::F64),
+        ("i64", fast::Engine::I64),
+        ("tree_order", fast::Engine::TreeOrder),
+    ] {
         let d = fast::Datapath::new(&plan, &qn, e);
         g.bench_function(name, |b| b.iter(|| d.run(&qx, false)));
     }

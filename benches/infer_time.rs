@@ -42,7 +42,12 @@ fn main() {
         s ^= s << 17;
         *v = (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0;
     }
-    let q = datapath::calibrate(&plan, &weights, std::slice::from_ref(&x), datapath::Method::MaxAbs);
+    let q = datapath::calibrate(
+        &plan,
+        &weights,
+        std::slice::from_ref(&x),
+        datapath::Method::MaxAbs,
+    );
     let qn = datapath::QNetwork::new(&plan, &weights, &q).expect("quantization fits the plan");
     let (qx, _) = qn.quantize_input(&plan, &x);
     let dpath = fast::Datapath::new(&plan, &qn, fast::Engine::Auto);

@@ -7,7 +7,9 @@ mod fit;
 mod optimize;
 mod plot;
 mod scans;
+mod segment;
 mod sweep;
+mod validate;
 
 use crate::error::Result;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -37,6 +39,10 @@ pub enum Command {
     Optimize(optimize::Args),
     /// LiDAR scans: synthetic KITTI-format scans, inspection, projection pictures.
     Scans(scans::Args),
+    /// Float reference vs bit-accurate datapath on scans: agreement, errors, SQNR, MaxF/AP.
+    Validate(validate::Args),
+    /// The road in one scan from the bit-accurate datapath, as BEV and range-image PNGs.
+    Segment(segment::Args),
 }
 
 /// Output format of a report printed to stdout.
@@ -57,6 +63,8 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Plot(a) => plot::run(a),
         Command::Optimize(a) => optimize::run(a),
         Command::Scans(a) => scans::run(a),
+        Command::Validate(a) => validate::run(a),
+        Command::Segment(a) => segment::run(a),
     }
 }
 

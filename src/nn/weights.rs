@@ -3,6 +3,7 @@
 
 use super::Network;
 use crate::error::{Error, Location, Result};
+use crate::lidar::normalize::{self, Normalization};
 use ndarray::{Array1, Array4, ArrayD, IxDyn};
 use ndarray_npy::{NpzReader, NpzWriter, ReadNpyError, ReadNpzError};
 use std::io::Cursor;
@@ -35,6 +36,9 @@ pub struct LayerWeights {
 pub struct Weights {
     pub layers: Vec<LayerWeights>,
     pub provenance: Provenance,
+    /// The input normalization the network was trained with (`norm_mean` / `norm_std` in
+    /// the `.npz`, see `lidar::normalize`), when the file has one.
+    pub normalization: Option<Normalization>,
 }
 
 /// SplitMix64 (Steele, Lea, Flood 2014): a tiny seeded generator, enough for weight
@@ -87,6 +91,7 @@ impl Weights {
         Weights {
             layers,
             provenance: Provenance::Untrained { seed },
+            normalization: None,
         }
     }
 
@@ -104,7 +109,8 @@ impl Weights {
     }
 
     /// Reads `conv{i}.weight` / `conv{i}.bias` for every layer of `net` and checks
-    /// their shapes; float64 arrays are accepted and converted.
+    /// their shapes; float64 arrays are accepted and converted. `norm_mean` / `norm_std`,
+    /// when present, give the input normalization.
     pub fn load(path: &Path, net: &Network) -> Result<Weights> {
         let file = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
@@ -157,7 +163,18 @@ impl Weights {
         } else {
             Provenance::File(path.to_path_buf())
         };
-        Ok(Weights { layers, provenance })
+        let normalization = if names.iter().any(|n| n == normalize::NPZ_MEAN)
+            || names.iter().any(|n| n == normalize::NPZ_STD)
+        {
+            Some(Normalization::from_npz(&mut npz, &file)?)
+        } else {
+            None
+        };
+        Ok(Weights {
+            layers,
+            provenance,
+            normalization,
+        })
     }
 
     /// Writes every layer as `conv{i}.weight` / `conv{i}.bias` (float32) to an `.npz`,
@@ -171,6 +188,9 @@ impl Weights {
                 .map_err(io)?;
             w.add_array(format!("conv{}.bias", i + 1), &l.bias)
                 .map_err(io)?;
+        }
+        if let Some(n) = &self.normalization {
+            n.add_to_npz(&mut w).map_err(io)?;
         }
         if let Provenance::Untrained { seed } = self.provenance {
             w.add_array(UNTRAINED_MARKER, &ndarray::arr1(&[seed]))
@@ -287,6 +307,14 @@ mod tests {
         let r = Weights::load(&p, &n).unwrap();
         assert_eq!(r.layers, w.layers);
         assert_eq!(r.provenance, Provenance::Untrained { seed: 3 });
+        assert_eq!(r.normalization, None);
+        let mut w2 = w.clone();
+        w2.normalization = Some(Normalization::identity());
+        w2.save(&p).unwrap();
+        assert_eq!(
+            Weights::load(&p, &n).unwrap().normalization,
+            Some(Normalization::identity())
+        );
         assert!(!r.is_trained());
     }
 
