@@ -69,7 +69,7 @@ impl Weights {
     /// fan_in = in·K² (He et al. 2015); biases uniform in ±1/√fan_in as PyTorch's
     /// `Conv2d` initializes them. Deterministic for a seed.
     pub fn he(net: &Network, seed: u64) -> Weights {
-        let mut rng = SplitMix64(seed ^ 0x5EED_0F_11E7);
+        let mut rng = SplitMix64(seed ^ 0x005E_ED0F_11E7);
         let k = net.kernel;
         let layers = net
             .layers
@@ -120,7 +120,7 @@ impl Weights {
             .names()
             .map_err(|e| Error::input(&file, format!("unreadable .npz archive ({e})")))?;
         let extra = format!("conv{}.weight", net.layers.len() + 1);
-        if names.iter().any(|n| *n == extra) {
+        if names.contains(&extra) {
             return Err(Error::input(
                 &file,
                 format!(
