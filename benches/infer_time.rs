@@ -66,6 +66,7 @@ fn main() {
     let out = serde_json::json!({
         "network": "paper (11 layers, 5x5, 64 filters, 64x256x16 input)",
         "macs": net.macs(),
+        "weights": weights.label(),
         "bits": bits,
         "threads": rayon::current_num_threads(),
         "float_ms": stats(tf),

@@ -184,6 +184,10 @@ impl Quantization {
                 plan.layers.len()
             ));
         }
+        let all = std::iter::once(self.input_frac).chain(self.layers.iter().flat_map(|l| [l.input_frac, l.weight_frac, l.output_frac]));
+        if let Some(f) = all.into_iter().find(|f| !(-64..=64).contains(f)) {
+            return bad(format!("fractional bits {f} outside −64 … 64"));
+        }
         let mut prev = self.input_frac;
         for (i, l) in self.layers.iter().enumerate() {
             if l.layer as usize != i + 1 || l.input_frac != prev {
