@@ -184,7 +184,11 @@ impl Quantization {
                 plan.layers.len()
             ));
         }
-        let all = std::iter::once(self.input_frac).chain(self.layers.iter().flat_map(|l| [l.input_frac, l.weight_frac, l.output_frac]));
+        let all = std::iter::once(self.input_frac).chain(
+            self.layers
+                .iter()
+                .flat_map(|l| [l.input_frac, l.weight_frac, l.output_frac]),
+        );
         if let Some(f) = all.into_iter().find(|f| !(-64..=64).contains(f)) {
             return bad(format!("fractional bits {f} outside −64 … 64"));
         }
