@@ -146,26 +146,37 @@ fn group_sums_kernel(
     let c0 = g * units;
     let cg = units.min(ql.in_channels - c0);
     let f = ql.out_channels;
-    let pick = |px: &[i32]| px[c0..c0 + cg].to_vec();
-    let xs: Vec<i32> = x.data.chunks(x.c).flat_map(pick).collect();
     let mut wt = Vec::with_capacity(f * cg * k * k);
     for fi in 0..f {
         let o = (fi * ql.in_channels + c0) * k * k;
         wt.extend_from_slice(&ql.weights[o..o + cg * k * k]);
     }
+    // The group's channels of every pixel, converted in parallel.
+    fn gather<T: Copy + Send + Sync + Default>(x: &QTensor, c0: usize, cg: usize, cv: impl Fn(i32) -> T + Sync) -> Vec<T> {
+        let mut out = vec![T::default(); x.h * x.w * cg];
+        out.par_chunks_mut(x.w * cg).zip(x.data.par_chunks(x.w * x.c)).for_each(|(o, r)| {
+            for (op, rp) in o.chunks_exact_mut(cg).zip(r.chunks_exact(x.c)) {
+                for (a, b) in op.iter_mut().zip(&rp[c0..c0 + cg]) {
+                    *a = cv(*b);
+                }
+            }
+        });
+        out
+    }
     match method {
         Method::F64 => {
-            let xf: Vec<f64> = xs.iter().map(|&v| v as f64).collect();
+            let xf = gather(x, c0, cg, |v| v as f64);
             let wf: Vec<f64> = wt.iter().map(|&v| v as f64).collect();
-            conv2d(&xf, x.h, x.w, cg, &wf, f, k)
-                .into_iter()
-                .map(|v| v as i64)
-                .collect()
+            let s = conv2d(&xf, x.h, x.w, cg, &wf, f, k);
+            let mut out = vec![0i64; s.len()];
+            out.par_chunks_mut(1 << 14).zip(s.par_chunks(1 << 14)).for_each(|(o, s)| {
+                for (a, b) in o.iter_mut().zip(s) {
+                    *a = *b as i64;
+                }
+            });
+            out
         }
-        _ => {
-            let xi: Vec<i64> = xs.iter().map(|&v| v as i64).collect();
-            conv2d(&xi, x.h, x.w, cg, &wt, f, k)
-        }
+        _ => conv2d(&gather(x, c0, cg, |v| v as i64), x.h, x.w, cg, &wt, f, k),
     }
 }
 
@@ -428,6 +439,14 @@ impl<'a> Datapath<'a> {
                     post.finish(&partial, o)
                 })
                 .sum(),
+            Method::F64 | Method::I64 if groups == 1 => {
+                let sums = group_sums_kernel(ql, x, k, units, 0, method);
+                out.data
+                    .par_chunks_mut(w * f)
+                    .zip(sums.par_chunks(w * f))
+                    .map(|(o, s)| post.single(s, &ql.bias, o))
+                    .sum()
+            }
             Method::F64 | Method::I64 => {
                 let mut partial = vec![0i64; h * w * f];
                 for g in 0..groups {
