@@ -81,6 +81,11 @@ fn pct(x: f64) -> String {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
+    if a.format == Format::Csv {
+        return Err(Error::Invalid(
+            "validate --format csv: not available (table or json)".into(),
+        ));
+    }
     let (dp, _) = super::load_point(&a.file, None, None)?;
     let ev = evaluate(&dp, None)?;
     let plan = &ev.plan;
@@ -139,6 +144,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             );
         }
         Format::Table | Format::Csv => {
+            // (csv was refused above)
             println!(
                 "{}: {}-bit data, {}-bit weights, {}-bit accumulator, {:?} rounding, {:?} overflow",
                 dp.name,

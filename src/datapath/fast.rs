@@ -17,7 +17,9 @@
 //! * **tree-order** otherwise: every unit tree and the cross tree stage by stage, as the
 //!   reference does, in parallel over rows.
 //!
-//! The accumulator step and requantization are the reference's functions, per pixel.
+//! The accumulator step and requantization are the reference's rules: the same `arith`
+//! functions, or for one-group layers an i64 specialization of them with the modes
+//! decided outside the loop (`Post::single`), property-tested equal like the rest.
 
 use super::arith::{add_fit, fit64, limits, requantize};
 use super::reference::{accumulate, group_tree_sum};
@@ -152,15 +154,22 @@ fn group_sums_kernel(
         wt.extend_from_slice(&ql.weights[o..o + cg * k * k]);
     }
     // The group's channels of every pixel, converted in parallel.
-    fn gather<T: Copy + Send + Sync + Default>(x: &QTensor, c0: usize, cg: usize, cv: impl Fn(i32) -> T + Sync) -> Vec<T> {
+    fn gather<T: Copy + Send + Sync + Default>(
+        x: &QTensor,
+        c0: usize,
+        cg: usize,
+        cv: impl Fn(i32) -> T + Sync,
+    ) -> Vec<T> {
         let mut out = vec![T::default(); x.h * x.w * cg];
-        out.par_chunks_mut(x.w * cg).zip(x.data.par_chunks(x.w * x.c)).for_each(|(o, r)| {
-            for (op, rp) in o.chunks_exact_mut(cg).zip(r.chunks_exact(x.c)) {
-                for (a, b) in op.iter_mut().zip(&rp[c0..c0 + cg]) {
-                    *a = cv(*b);
+        out.par_chunks_mut(x.w * cg)
+            .zip(x.data.par_chunks(x.w * x.c))
+            .for_each(|(o, r)| {
+                for (op, rp) in o.chunks_exact_mut(cg).zip(r.chunks_exact(x.c)) {
+                    for (a, b) in op.iter_mut().zip(&rp[c0..c0 + cg]) {
+                        *a = cv(*b);
+                    }
                 }
-            }
-        });
+            });
         out
     }
     match method {
@@ -169,11 +178,13 @@ fn group_sums_kernel(
             let wf: Vec<f64> = wt.iter().map(|&v| v as f64).collect();
             let s = conv2d(&xf, x.h, x.w, cg, &wf, f, k);
             let mut out = vec![0i64; s.len()];
-            out.par_chunks_mut(1 << 14).zip(s.par_chunks(1 << 14)).for_each(|(o, s)| {
-                for (a, b) in o.iter_mut().zip(s) {
-                    *a = *b as i64;
-                }
-            });
+            out.par_chunks_mut(1 << 14)
+                .zip(s.par_chunks(1 << 14))
+                .for_each(|(o, s)| {
+                    for (a, b) in o.iter_mut().zip(s) {
+                        *a = *b as i64;
+                    }
+                });
             out
         }
         _ => conv2d(&gather(x, c0, cg, |v| v as i64), x.h, x.w, cg, &wt, f, k),
