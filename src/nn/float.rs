@@ -3,6 +3,7 @@
 
 use super::conv::conv2d;
 use super::{Network, Tensor, Weights};
+use rayon::prelude::*;
 
 /// The result of one forward pass.
 #[derive(Debug, Clone)]
@@ -44,14 +45,16 @@ pub fn forward(net: &Network, weights: &Weights, input: &Tensor, keep_all: bool)
             net.kernel,
         );
         let bias = lw.bias.as_slice().expect("contiguous bias");
-        for px in out.chunks_mut(l.out_channels) {
-            for (v, b) in px.iter_mut().zip(bias) {
-                *v += *b;
-                if l.relu && *v < 0.0 {
-                    *v = 0.0;
+        out.par_chunks_mut(l.out_channels * cur.w).for_each(|row| {
+            for px in row.chunks_exact_mut(l.out_channels) {
+                for (v, b) in px.iter_mut().zip(bias) {
+                    *v += *b;
+                    if l.relu && *v < 0.0 {
+                        *v = 0.0;
+                    }
                 }
             }
-        }
+        });
         let t = Tensor {
             h: cur.h,
             w: cur.w,
