@@ -170,7 +170,7 @@ fn build(c: &Case) -> (Plan, QNetwork, QTensor) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
     #[test]
     fn fast_equals_reference(c in case()) {
