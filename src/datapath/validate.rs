@@ -182,27 +182,6 @@ impl<'a> Model<'a> {
                 )
             }
         };
-        let mut m = Model {
-            plan,
-            net,
-            weights,
-            normalization,
-            normalization_source,
-            projection: cfg,
-            quant: Quantization {
-                data_bits: 0,
-                weight_bits: 0,
-                method: String::new(),
-                calibration_scans: 0,
-                input_frac: 0,
-                layers: vec![],
-            },
-            qnet: QNetwork {
-                kernel: 0,
-                input_frac: 0,
-                layers: vec![],
-            },
-        };
         let quant = match quant {
             Some(q) => q,
             None => {
@@ -211,26 +190,46 @@ impl<'a> Model<'a> {
                         "no calibration scans to calibrate the fixed-point formats on".into(),
                     ));
                 }
-                let inputs: Vec<Tensor> = calib.iter().map(|s| m.input(s).1).collect();
+                let inputs: Vec<Tensor> = calib
+                    .iter()
+                    .map(|s| network_input(&cfg, &normalization, s).1)
+                    .collect();
                 calibrate(plan, weights, &inputs, method)
             }
         };
-        m.qnet = QNetwork::new(plan, weights, &quant)?;
-        m.quant = quant;
-        Ok(m)
+        let qnet = QNetwork::new(plan, weights, &quant)?;
+        Ok(Model {
+            plan,
+            net,
+            weights,
+            normalization,
+            normalization_source,
+            projection: cfg,
+            quant,
+            qnet,
+        })
     }
 
     /// The projection of a scan and the normalized network input.
     pub fn input(&self, scan: &Scan) -> (projection::Projection, Tensor) {
-        let proj = projection::project(&scan.points, &self.projection);
-        let x = self.normalization.apply(&proj);
-        (proj, Tensor::from_chw(x.view()))
+        network_input(&self.projection, &self.normalization, scan)
     }
 
     /// The datapath of this model (AMX weights packed once).
     pub fn datapath(&self) -> Datapath<'_> {
         Datapath::new(self.plan, &self.qnet, Engine::Auto)
     }
+}
+
+/// A scan's projection and the normalized network input built from it.
+fn network_input(
+    cfg: &projection::ProjectionConfig,
+    norm: &Normalization,
+    scan: &Scan,
+) -> (projection::Projection, Tensor) {
+    let proj = projection::project(&scan.points, cfg);
+    let x = norm.apply(&proj);
+    (proj, Tensor::from_chw(x.view()))
 }
 
 /// Road probability per cell as a [rows, cols] map.
