@@ -15,14 +15,14 @@
 //!   - `i64`: the same kernel in wrapping i64 (exact modulo 2^64, enough for ≤ 64-bit
 //!     registers).
 //! * **tree-order** otherwise: every unit tree and the cross tree stage by stage, as the
-//!   reference does, in parallel over rows.
+//!   reference does, eight filters at a time as SIMD lanes (`trees`), in parallel over rows.
 //!
 //! The accumulator step and requantization are the reference's rules: the same `arith`
 //! functions, or for one-group layers an i64 specialization of them with the modes
 //! decided outside the loop (`Post::single`), property-tested equal like the rest.
 
 use super::arith::{add_fit, fit64, limits, requantize};
-use super::reference::{accumulate, group_tree_sum};
+
 use super::{check_input, LayerStats, QLayer, QNetwork, QTensor, Run};
 use crate::arch::{LayerPlan, Plan};
 use crate::config::{Overflow, Rounding};
@@ -432,24 +432,18 @@ impl<'a> Datapath<'a> {
             data: vec![0; h * w * f],
         };
         let saturated: u64 = match method {
-            Method::TreeOrder => out
-                .data
-                .par_chunks_mut(w * f)
-                .enumerate()
-                .map(|(y, o)| {
-                    let mut partial = vec![0i64; w * f];
-                    for g in 0..groups {
-                        for xx in 0..w {
-                            for fi in 0..f {
-                                let s = group_tree_sum(plan, ql, x, y, xx, fi, g);
-                                let p = &mut partial[xx * f + fi];
-                                *p = accumulate(plan, g, *p, ql.bias[fi], s);
-                            }
-                        }
-                    }
-                    post.finish(&partial, o)
-                })
-                .sum(),
+            Method::TreeOrder => {
+                let tl = super::trees::supported(plan).then(|| super::trees::TreeLayer::new(ql, k));
+                out.data
+                    .par_chunks_mut(w * f)
+                    .enumerate()
+                    .map(|(y, o)| {
+                        let mut partial = vec![0i64; w * f];
+                        super::trees::row(plan, ql, tl.as_ref(), x, y, &mut partial);
+                        post.finish(&partial, o)
+                    })
+                    .sum()
+            }
             Method::F64 | Method::I64 if groups == 1 => {
                 let sums = group_sums_kernel(ql, x, k, units, 0, method);
                 out.data

@@ -52,6 +52,7 @@ pub mod arith;
 pub mod calibrate;
 pub mod fast;
 pub mod reference;
+mod trees;
 pub mod validate;
 
 pub use calibrate::{calibrate, LayerQuant, Method, Quantization};
