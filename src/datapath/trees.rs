@@ -24,18 +24,18 @@ pub struct TreeLayer {
     k: usize,
     k2: usize,
     fpad: usize,
-    wt: Vec<i64>,
+    wt: Vec<i32>,
 }
 
 impl TreeLayer {
     pub fn new(ql: &QLayer, k: usize) -> TreeLayer {
         let (c, f, k2) = (ql.in_channels, ql.out_channels, k * k);
         let fpad = f.div_ceil(L) * L;
-        let mut wt = vec![0i64; c * k2 * fpad];
+        let mut wt = vec![0i32; c * k2 * fpad];
         for fi in 0..f {
             for ci in 0..c {
                 for t in 0..k2 {
-                    wt[(ci * k2 + t) * fpad + fi] = ql.weights[(fi * c + ci) * k2 + t];
+                    wt[(ci * k2 + t) * fpad + fi] = ql.weights[(fi * c + ci) * k2 + t] as i32;
                 }
             }
         }
@@ -54,33 +54,36 @@ fn fit_lane<const WRAP: bool>(v: i64, width: u32) -> i64 {
     }
 }
 
-/// One tree over `n` lane vectors, in place; returns the result lanes.
+/// One tree over `n` lane vectors, in place; returns the result lanes. A stage whose
+/// width is one more than its inputs' (not capped) cannot overflow, so fitting its sums
+/// would change nothing and is skipped; capped stages fit every sum. The inputs (products,
+/// or unit results) already fit `input_width` (the caller fits products if needed).
 #[inline(always)]
 fn tree<const WRAP: bool>(vals: &mut [[i64; L]], n: usize, t: &AdderTree) -> [i64; L] {
-    for v in vals[..n].iter_mut() {
-        for x in v.iter_mut() {
-            *x = fit_lane::<WRAP>(*x, t.input_width);
-        }
-    }
     let mut n = n;
+    let mut w = t.input_width;
     for st in &t.stages {
         let half = n / 2;
+        let capped = st.width <= w;
         for i in 0..half {
             let (a, b) = (vals[2 * i], vals[2 * i + 1]);
             let mut s = [0i64; L];
             for l in 0..L {
-                s[l] = fit_lane::<WRAP>(a[l] + b[l], st.width);
+                s[l] = a[l] + b[l];
+            }
+            if capped {
+                for v in s.iter_mut() {
+                    *v = fit_lane::<WRAP>(*v, st.width);
+                }
             }
             vals[i] = s;
         }
         if n % 2 == 1 {
-            let mut s = vals[n - 1];
-            for x in s.iter_mut() {
-                *x = fit_lane::<WRAP>(*x, st.width);
-            }
-            vals[half] = s;
+            // The odd value passes through a register at least as wide as it is.
+            vals[half] = vals[n - 1];
         }
         n = n.div_ceil(2);
+        w = st.width;
     }
     vals[0]
 }
@@ -101,40 +104,61 @@ fn row_body<const WRAP: bool>(
     let groups = ql.in_channels.div_ceil(units);
     let f = ql.out_channels;
     let p = plan.geometry.pad as isize;
+    let nch = fpad / L;
+    // Products are full precision; they need fitting only if the tree's input register
+    // is narrower than a product (an accumulator narrower than data + weight bits).
+    let fit_products = e.unit_tree.input_width < plan.arith.product_bits;
     let mut prods = vec![[0i64; L]; k2.max(1)];
-    let mut unit_out = vec![[0i64; L]; units.max(1)];
-    let mut win = vec![0i64; k2];
+    // Unit results per filter chunk: [chunk][unit].
+    let mut unit_out = vec![[0i64; L]; nch * units.max(1)];
+    let mut win = vec![0i32; k2];
     for xx in 0..x.w {
         for g in 0..groups {
-            for ch in 0..fpad / L {
-                for (u, uo) in unit_out.iter_mut().enumerate().take(units) {
-                    let c = g * units + u;
-                    if c >= ql.in_channels {
-                        *uo = [0; L];
-                        continue;
+            for u in 0..units {
+                let c = g * units + u;
+                if c >= ql.in_channels {
+                    for ch in 0..nch {
+                        unit_out[ch * units + u] = [0; L];
                     }
-                    for ky in 0..k {
-                        for kx in 0..k {
-                            let sy = y as isize + ky as isize - p;
-                            let sx = xx as isize + kx as isize - p;
-                            win[ky * k + kx] =
-                                if sy < 0 || sx < 0 || sy >= x.h as isize || sx >= x.w as isize {
-                                    0
-                                } else {
-                                    x.get(sy as usize, sx as usize, c) as i64
-                                };
-                        }
+                    continue;
+                }
+                // The unit's K × K window, read once for every filter chunk.
+                for ky in 0..k {
+                    for kx in 0..k {
+                        let sy = y as isize + ky as isize - p;
+                        let sx = xx as isize + kx as isize - p;
+                        win[ky * k + kx] =
+                            if sy < 0 || sx < 0 || sy >= x.h as isize || sx >= x.w as isize {
+                                0
+                            } else {
+                                x.get(sy as usize, sx as usize, c)
+                            };
                     }
+                }
+                for ch in 0..nch {
                     for (t, pr) in prods.iter_mut().enumerate().take(k2) {
                         let o = (c * k2 + t) * fpad + ch * L;
-                        let wv: &[i64; L] = tl.wt[o..o + L].try_into().expect("L lanes");
+                        let wv: &[i32; L] = tl.wt[o..o + L].try_into().expect("L lanes");
                         for l in 0..L {
-                            pr[l] = win[t] * wv[l];
+                            pr[l] = win[t] as i64 * wv[l] as i64;
                         }
                     }
-                    *uo = tree::<WRAP>(&mut prods, k2, &e.unit_tree);
+                    if fit_products {
+                        for pr in prods.iter_mut().take(k2) {
+                            for v in pr.iter_mut() {
+                                *v = fit_lane::<WRAP>(*v, e.unit_tree.input_width);
+                            }
+                        }
+                    }
+                    unit_out[ch * units + u] = tree::<WRAP>(&mut prods, k2, &e.unit_tree);
                 }
-                let s = tree::<WRAP>(&mut unit_out, units, &e.cross_tree);
+            }
+            for ch in 0..nch {
+                let s = tree::<WRAP>(
+                    &mut unit_out[ch * units..(ch + 1) * units],
+                    units,
+                    &e.cross_tree,
+                );
                 for (l, sv) in s.iter().enumerate() {
                     let fi = ch * L + l;
                     if fi < f {
