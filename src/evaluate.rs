@@ -38,7 +38,7 @@ pub fn evaluate(dp: &DesignPoint, part: Option<Part>) -> Result<Evaluation> {
         &dp.target.budget_pct,
         plan.clock_mhz,
     );
-    let timing = sim::closed_form(&plan);
+    let timing = sim::fast_timing(&plan)?;
     Ok(Evaluation {
         plan,
         part,

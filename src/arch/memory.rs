@@ -20,6 +20,10 @@ pub enum MemoryRole {
     Bias,
     /// Partial sums across input-channel groups, one map per filter of a pass.
     PartialSum,
+    /// DDR4 mode: the write-back staging buffers, one pass's output each (per filter).
+    Ddr4Staging,
+    /// DDR4 mode: the clock-crossing FIFOs between engine and controller (read and write, per channel).
+    Ddr4Fifo,
 }
 
 impl MemoryRole {
@@ -31,6 +35,8 @@ impl MemoryRole {
             MemoryRole::Weights => "weights",
             MemoryRole::Bias => "bias",
             MemoryRole::PartialSum => "partial_sum",
+            MemoryRole::Ddr4Staging => "ddr4_staging",
+            MemoryRole::Ddr4Fifo => "ddr4_fifo",
         }
     }
 
@@ -42,6 +48,8 @@ impl MemoryRole {
             MemoryRole::Weights => "weights_read_addr",
             MemoryRole::Bias => "bias_read_addr",
             MemoryRole::PartialSum => "partial_sum_read_addr",
+            MemoryRole::Ddr4Staging => "ddr4_staging_read_addr",
+            MemoryRole::Ddr4Fifo => "ddr4_fifo_read_addr",
         }
     }
 
@@ -53,6 +61,8 @@ impl MemoryRole {
             MemoryRole::Weights => "weights_write_addr",
             MemoryRole::Bias => "bias_write_addr",
             MemoryRole::PartialSum => "partial_sum_write_addr",
+            MemoryRole::Ddr4Staging => "ddr4_staging_write_addr",
+            MemoryRole::Ddr4Fifo => "ddr4_fifo_write_addr",
         }
     }
 }
@@ -65,6 +75,20 @@ pub struct Memory {
     pub depth: u64,
     pub width: u32,
     pub storage: Storage,
+    /// Cycles from read address to data: `read_latency(storage)`.
+    pub read_latency: u32,
+}
+
+/// Read latency of a memory primitive in the configuration the part database's fmax is
+/// quoted for: RAMB36E2/RAMB18E2 with the output register (DO_REG = 1) 2 cycles; URAM288
+/// with its output register (OREG) 2; LUTRAM (asynchronous read) plus one FDRE 1. DDR4
+/// is reached through `DramLink` instead (0 here).
+pub fn read_latency(s: Storage) -> u32 {
+    match s {
+        Storage::Bram | Storage::Uram => 2,
+        Storage::Lutram => 1,
+        Storage::Ddr4 => 0,
+    }
 }
 
 impl Memory {
@@ -79,8 +103,28 @@ impl Memory {
     }
 }
 
-/// The memories of the engine, derived from the geometry, the layers and the accelerator.
-pub(super) fn memories(g: &Geometry, layers: &[LayerPlan], a: &Accelerator) -> Vec<Memory> {
+/// A memory with the read latency of its storage.
+fn mem(role: MemoryRole, count: u32, depth: u64, width: u32, storage: Storage) -> Memory {
+    Memory {
+        role,
+        count,
+        depth,
+        width,
+        storage,
+        read_latency: read_latency(storage),
+    }
+}
+
+/// The memories of the engine, derived from the geometry, the layers and the accelerator;
+/// `scan_words` is the padded row length in words (`Schedule::scan_words_per_row`) and
+/// `dram` (staging buffers, channels) adds the DDR4 buffers when feature maps are off chip.
+pub(super) fn memories(
+    g: &Geometry,
+    layers: &[LayerPlan],
+    a: &Accelerator,
+    scan_words: u64,
+    dram: Option<(u32, u32)>,
+) -> Vec<Memory> {
     let lanes = a.pixels_per_cycle as u64;
     let k = g.kernel as u64;
     let fpu = a.filters_per_unit as u64;
@@ -89,57 +133,74 @@ pub(super) fn memories(g: &Geometry, layers: &[LayerPlan], a: &Accelerator) -> V
     let max_cout = layers.iter().map(|l| l.out_channels).max().unwrap_or(1);
     // Feature maps off chip keep the padding RAMs (the layer input) and partial sums on chip.
     let on_chip = |s: Storage| if s == Storage::Ddr4 { Storage::Bram } else { s };
-    let padded_words_per_row = ceil_div(g.padded_cols as u64, lanes);
-    let mut v = Vec::with_capacity(6);
+    let map_words = g.rows as u64 * ceil_div(g.cols as u64, lanes);
+    let word = lanes as u32 * a.data_bits;
+    let mut v = Vec::with_capacity(8);
     if k > 1 {
-        v.push(Memory {
-            role: MemoryRole::LineBuffer,
-            count: a.conv_units,
-            depth: padded_words_per_row,
-            width: ((k - 1) * lanes) as u32 * a.data_bits,
-            storage: a.line_buffer_storage,
-        });
+        v.push(mem(
+            MemoryRole::LineBuffer,
+            a.conv_units,
+            scan_words,
+            ((k - 1) * lanes) as u32 * a.data_bits,
+            a.line_buffer_storage,
+        ));
     }
-    v.push(Memory {
-        role: MemoryRole::PaddingRam,
-        count: a.conv_units,
-        depth: max_ig * g.padded_rows as u64 * padded_words_per_row,
-        width: lanes as u32 * a.data_bits,
-        storage: on_chip(a.feature_storage),
-    });
-    v.push(Memory {
-        role: MemoryRole::FeatureMap,
-        count: max_cout,
-        depth: g.rows as u64 * ceil_div(g.cols as u64, lanes),
-        width: lanes as u32 * a.data_bits,
-        storage: a.feature_storage,
-    });
+    v.push(mem(
+        MemoryRole::PaddingRam,
+        a.conv_units,
+        max_ig * g.padded_rows as u64 * scan_words,
+        word,
+        on_chip(a.feature_storage),
+    ));
+    v.push(mem(
+        MemoryRole::FeatureMap,
+        max_cout,
+        map_words,
+        word,
+        a.feature_storage,
+    ));
     let weight_words: u64 = layers
         .iter()
         .map(|l| l.in_groups as u64 * l.out_groups as u64 * fpu * k2)
         .sum();
-    v.push(Memory {
-        role: MemoryRole::Weights,
-        count: a.conv_units,
-        depth: weight_words,
-        width: a.weight_bits,
-        storage: a.weight_storage,
-    });
-    v.push(Memory {
-        role: MemoryRole::Bias,
-        count: 1,
-        depth: layers.iter().map(|l| l.out_channels as u64).sum(),
-        width: a.data_bits + a.weight_bits,
-        storage: Storage::Lutram,
-    });
+    v.push(mem(
+        MemoryRole::Weights,
+        a.conv_units,
+        weight_words,
+        a.weight_bits,
+        a.weight_storage,
+    ));
+    v.push(mem(
+        MemoryRole::Bias,
+        1,
+        layers.iter().map(|l| l.out_channels as u64).sum(),
+        a.data_bits + a.weight_bits,
+        Storage::Lutram,
+    ));
     if max_ig > 1 {
-        v.push(Memory {
-            role: MemoryRole::PartialSum,
-            count: a.filters_per_unit,
-            depth: g.rows as u64 * ceil_div(g.cols as u64, lanes),
-            width: lanes as u32 * a.accumulator_bits,
-            storage: on_chip(a.feature_storage),
-        });
+        v.push(mem(
+            MemoryRole::PartialSum,
+            a.filters_per_unit,
+            map_words,
+            lanes as u32 * a.accumulator_bits,
+            on_chip(a.feature_storage),
+        ));
+    }
+    if let Some((buffers, channels)) = dram {
+        v.push(mem(
+            MemoryRole::Ddr4Staging,
+            buffers * a.filters_per_unit,
+            map_words,
+            word,
+            Storage::Bram,
+        ));
+        v.push(mem(
+            MemoryRole::Ddr4Fifo,
+            2 * channels,
+            super::dram::FIFO_DEPTH,
+            super::dram::UI_DATA_BITS,
+            Storage::Bram,
+        ));
     }
     v
 }

@@ -12,10 +12,14 @@
 //! (for each output group, every input group), so partial sums need only
 //! `filters_per_unit` maps.
 
+mod dram;
 mod memory;
+mod schedule;
 mod tree;
 
-pub use memory::{Memory, MemoryRole};
+pub use dram::{DramLink, BURST_BYTES, RATE_FRAC_BITS, UI_DATA_BITS};
+pub use memory::{read_latency, Memory, MemoryRole};
+pub use schedule::{Schedule, LAYER_STATES, LOOP_STATES};
 pub use tree::{AdderTree, TreeStage};
 
 use crate::config::{AdderMapping, Ddr4, DesignPoint, Overflow, Rounding, Storage};
@@ -184,6 +188,11 @@ pub struct Plan {
     pub clock_mhz: f64,
     /// The DDR4 channel feature maps use, when they are off chip.
     pub ddr4: Option<Ddr4>,
+    /// The scan geometry in words and every stage's latency and control cycles.
+    pub schedule: Schedule,
+    /// The DDR4 link as the engine sees it (rate per cycle, staging, controller), when
+    /// feature maps are off chip.
+    pub dram: Option<DramLink>,
 }
 
 /// Bits to hold 0 … n−1 (at least 1).
@@ -296,8 +305,31 @@ impl Plan {
             adder_mapping: a.adder_mapping,
         };
 
-        let memories = memory::memories(&geometry, &layers, a);
-        let fsms = control(&geometry, &layers, &memories, a.pixels_per_cycle);
+        let on_chip = |s: Storage| if s == Storage::Ddr4 { Storage::Bram } else { s };
+        let ddr = a.feature_storage == Storage::Ddr4;
+        // A load reads the previous layer's feature maps, or in DDR4 mode the read FIFO (BRAM).
+        let source = if ddr { Storage::Bram } else { a.feature_storage };
+        let schedule = schedule::schedule(
+            &geometry,
+            &engine,
+            read_latency(on_chip(a.feature_storage)),
+            read_latency(source),
+            read_latency(a.weight_storage),
+        );
+        let max_maps = layers
+            .iter()
+            .map(|l| l.in_channels.max(l.out_channels) as u64)
+            .max()
+            .unwrap_or(1);
+        let dram = ddr.then(|| dram::link(&geometry, a, &a.ddr4, max_maps));
+        let memories = memory::memories(
+            &geometry,
+            &layers,
+            a,
+            schedule.scan_words_per_row,
+            dram.as_ref().map(|d| (d.staging_buffers, d.channels)),
+        );
+        let fsms = control(&geometry, &layers, &memories, schedule.scan_words_per_row);
         Plan {
             geometry,
             layers,
@@ -306,8 +338,22 @@ impl Plan {
             fsms,
             arith,
             clock_mhz: a.clock_mhz,
-            ddr4: (a.feature_storage == Storage::Ddr4).then(|| a.ddr4.clone()),
+            ddr4: ddr.then(|| a.ddr4.clone()),
+            schedule,
+            dram,
         }
+    }
+
+    /// Output maps computed by output group `og` of `layer` (the last group may be partial).
+    pub fn maps_in_group(&self, layer: &LayerPlan, og: u32) -> u32 {
+        let fpu = self.engine.filters_per_unit;
+        fpu.min(layer.out_channels - og * fpu)
+    }
+
+    /// Units that hold a channel in input group `ig` of `layer` (the last group may be partial).
+    pub fn units_in_group(&self, layer: &LayerPlan, ig: u32) -> u32 {
+        let u = self.engine.conv_units;
+        u.min(layer.in_channels - ig * u)
     }
 
     /// Total passes of the engine over all layers (the paper's 2D-convolution runs).
@@ -332,40 +378,38 @@ impl Plan {
 
     /// Cycles to stream one padded image through a unit at `pixels_per_cycle`.
     pub fn stream_cycles_per_pass(&self) -> u64 {
-        self.geometry.padded_rows as u64
-            * ceil_div(
-                self.geometry.padded_cols as u64,
-                self.engine.pixels_per_cycle as u64,
-            )
+        self.schedule.scan_cycles
     }
 }
 
 /// The two FSMs of the paper (layers; loops within a layer) and the address counters they drive.
-fn control(g: &Geometry, layers: &[LayerPlan], mems: &[Memory], lanes: u32) -> Vec<Fsm> {
+fn control(g: &Geometry, layers: &[LayerPlan], mems: &[Memory], scan_words: u64) -> Vec<Fsm> {
     let max_og = layers.iter().map(|l| l.out_groups).max().unwrap_or(1) as u64;
     let max_ig = layers.iter().map(|l| l.in_groups).max().unwrap_or(1) as u64;
     let mut loop_counters = vec![
         Counter::new("output_group", max_og),
         Counter::new("input_group", max_ig),
         Counter::new("row", g.padded_rows as u64),
-        Counter::new("column", ceil_div(g.padded_cols as u64, lanes as u64)),
+        Counter::new("column", scan_words),
     ];
     // One read and one write address per memory role; instances of a role run in lockstep.
-    for m in mems.iter().filter(|m| m.storage != Storage::Ddr4) {
+    // The DDR4 FIFOs' pointers belong to the controller (priced with it).
+    for m in mems
+        .iter()
+        .filter(|m| m.storage != Storage::Ddr4 && m.role != MemoryRole::Ddr4Fifo)
+    {
         loop_counters.push(Counter::new(m.role.read_counter(), m.depth));
         loop_counters.push(Counter::new(m.role.write_counter(), m.depth));
     }
     vec![
         Fsm {
             name: "layer",
-            // idle, load input, run layer, copy maps to padding RAMs, done
-            states: 5,
+            states: LAYER_STATES.len() as u32,
             counters: vec![Counter::new("layer", layers.len() as u64)],
         },
         Fsm {
             name: "loop",
-            // idle, load weights, fill line buffer, stream, drain, next pass
-            states: 6,
+            states: LOOP_STATES.len() as u32,
             counters: loop_counters,
         },
     ]

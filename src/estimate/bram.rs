@@ -257,6 +257,7 @@ mod tests {
             depth,
             width,
             storage,
+            read_latency: crate::arch::read_latency(storage),
         }
     }
 

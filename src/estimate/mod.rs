@@ -2,6 +2,7 @@
 //! every component in DSP48, block RAM, URAM, LUT and FF, each by its primitive.
 
 pub mod bram;
+pub mod ddr4;
 pub mod dsp;
 pub mod fit;
 pub mod logic;
@@ -70,6 +71,8 @@ fn memory_component_name(role: MemoryRole) -> &'static str {
         MemoryRole::Weights => "weight memories",
         MemoryRole::Bias => "bias memory",
         MemoryRole::PartialSum => "partial-sum memories",
+        MemoryRole::Ddr4Staging => "DDR4 staging buffers",
+        MemoryRole::Ddr4Fifo => "DDR4 clock-crossing FIFOs",
     }
 }
 
@@ -179,6 +182,10 @@ pub fn estimate(plan: &Plan, part: &Part) -> Estimate {
         primitive: "LUT6 + CARRY8, FDRE",
         resources: plan.fsms.iter().map(logic::fsm).sum(),
     });
+
+    if let Some(d) = &plan.dram {
+        c.extend(ddr4::components(plan, d));
+    }
 
     let total = c.iter().map(|x| x.resources).sum();
     Estimate {

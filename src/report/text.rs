@@ -167,10 +167,7 @@ pub fn timing(ev: &Evaluation) -> String {
         t.fps,
         ev.plan.total_passes(),
         t.dsp_efficiency * 100.0,
-        match t.mode {
-            crate::sim::Mode::ClosedForm =>
-                "closed form: passes x padded pixels / pixels per cycle, no fill or control",
-        }
+        t.mode.describe()
     )
 }
 
