@@ -103,8 +103,8 @@ pub(super) fn link(g: &Geometry, a: &Accelerator, d: &Ddr4, max_maps: u64) -> Dr
     let map_bytes = ceil_div(words * lanes * a.data_bits as u64, 8 * BURST_BYTES) * BURST_BYTES;
     let read_latency = (READ_LATENCY_NS * a.clock_mhz / 1e3).ceil().max(0.0) as u32;
     let word_bytes = lanes * a.data_bits as u64 / 8;
-    let serializers = ((per_cycle / word_bytes.max(1) as f64).ceil() as u64)
-        .clamp(1, a.conv_units as u64) as u32;
+    let serializers =
+        ((per_cycle / word_bytes.max(1) as f64).ceil() as u64).clamp(1, a.conv_units as u64) as u32;
     let region = 2 * max_maps * map_bytes;
     let address_bits = bits_for(region.max(2));
     let ui = |ns: f64| (ns * UI_CLOCK_MHZ / 1e3).ceil() as u64;

@@ -308,7 +308,11 @@ impl Plan {
         let on_chip = |s: Storage| if s == Storage::Ddr4 { Storage::Bram } else { s };
         let ddr = a.feature_storage == Storage::Ddr4;
         // A load reads the previous layer's feature maps, or in DDR4 mode the read FIFO (BRAM).
-        let source = if ddr { Storage::Bram } else { a.feature_storage };
+        let source = if ddr {
+            Storage::Bram
+        } else {
+            a.feature_storage
+        };
         let schedule = schedule::schedule(
             &geometry,
             &engine,

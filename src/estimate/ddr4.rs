@@ -57,9 +57,7 @@ pub fn components(plan: &Plan, d: &DramLink) -> [Component; 4] {
     let fifos = plan
         .memory(MemoryRole::Ddr4Fifo)
         .map_or(0, |m| m.count as u64);
-    let depth = plan
-        .memory(MemoryRole::Ddr4Fifo)
-        .map_or(2, |m| m.depth);
+    let depth = plan.memory(MemoryRole::Ddr4Fifo).map_or(2, |m| m.depth);
     let p = bits_for(depth) as u64 + 1;
     let per_fifo = Resources {
         // Two incrementers, two gray encoders, two compares.

@@ -175,8 +175,19 @@ fn closed(plan: &Plan, l: &LayerPlan, c: &mut Carry, r: &mut LayerRecord) {
     }
     let gap_w = if serial { gap.max(full_job) } else { gap };
     let first = (c.t + turn).max(c.weights_ready) - (c.t + turn);
-    let total = turn + first + body + (og - 1) * (gap_w + body) + (n - og) * (gap + body);
+    let first_len = turn + first + body;
+    let total = first_len + (og - 1) * (gap_w + body) + (n - og) * (gap + body);
     let end = c.t + total;
+    r.pass_cycles = total;
+    let (mut lo, mut hi) = (first_len, first_len);
+    for (count, len) in [(og - 1, gap_w + body), (n - og, gap + body)] {
+        if count > 0 {
+            lo = lo.min(len);
+            hi = hi.max(len);
+        }
+    }
+    r.min_pass_cycles = lo;
+    r.max_pass_cycles = hi;
     let b = &mut r.breakdown;
     b.pass_turnaround += n * turn;
     b.fill += n * s.fill_cycles;

@@ -60,7 +60,8 @@ pub struct Stalls {
 
 impl Stalls {
     /// The causes in report order, as JSON keys.
-    pub const CAUSES: [&'static str; 4] = ["weight_load", "port_conflict", "ddr4_read", "ddr4_write"];
+    pub const CAUSES: [&'static str; 4] =
+        ["weight_load", "port_conflict", "ddr4_read", "ddr4_write"];
 
     pub fn total(&self) -> u64 {
         self.weight_load + self.port_conflict + self.ddr4_read + self.ddr4_write
@@ -221,6 +222,11 @@ pub struct LayerRecord {
     pub passes: u32,
     pub start: u64,
     pub end: u64,
+    /// Cycles of its passes (turnaround to last write), summed.
+    pub pass_cycles: u64,
+    /// The shortest and the longest of its passes.
+    pub min_pass_cycles: u64,
+    pub max_pass_cycles: u64,
     pub breakdown: Breakdown,
     pub accesses: Accesses,
 }
@@ -228,6 +234,11 @@ pub struct LayerRecord {
 impl LayerRecord {
     pub fn cycles(&self) -> u64 {
         self.end - self.start
+    }
+
+    /// Mean cycles of one pass.
+    pub fn mean_pass_cycles(&self) -> f64 {
+        self.pass_cycles as f64 / self.passes.max(1) as f64
     }
 }
 
@@ -261,6 +272,13 @@ pub struct SimResult {
 
 /// Adds a pass's cycles to its layer's breakdown (shared by both modes).
 fn add_pass(r: &mut LayerRecord, p: &PassRecord) {
+    let c = p.cycles();
+    if r.pass_cycles == 0 {
+        r.min_pass_cycles = c;
+    }
+    r.pass_cycles += c;
+    r.min_pass_cycles = r.min_pass_cycles.min(c);
+    r.max_pass_cycles = r.max_pass_cycles.max(c);
     let b = &mut r.breakdown;
     b.pass_turnaround += p.turnaround;
     b.fill += p.fill;
