@@ -103,7 +103,13 @@ impl Resources {
 impl std::ops::Add for Resources {
     type Output = Resources;
     fn add(self, o: Resources) -> Resources {
-        self.map(|k, v| v + o.get(k))
+        Resources {
+            lut: self.lut + o.lut,
+            ff: self.ff + o.ff,
+            dsp: self.dsp + o.dsp,
+            bram36: self.bram36 + o.bram36,
+            uram: self.uram + o.uram,
+        }
     }
 }
 

@@ -17,8 +17,9 @@ pub const BURST_BYTES: u64 = 64;
 /// 8 beats × 64 bits (Xilinx PG150's app_wdf_data / app_rd_data width).
 pub const UI_DATA_BITS: u32 = 512;
 
-/// Depth of each clock-crossing FIFO between the engine and the controller: one RAMB36E2
-/// in 512 × 72 mode deep (32 KiB per FIFO at 512 bits), enough to ride out refresh.
+/// Depth of each clock-crossing FIFO between the engine and the controller: one block RAM
+/// deep in its widest mode (512 words; 32 KiB per FIFO at 512 bits), enough to ride out
+/// a refresh (tRFC ≈ 350 ns ≈ 120 cycles).
 pub const FIFO_DEPTH: u64 = 512;
 
 /// Assumed read latency, request to first data, in ns: CL17 at DDR4-2400 (14 ns) plus
@@ -81,6 +82,10 @@ impl DramLink {
     pub fn transfer_cycles(&self, bytes: u64) -> Option<u64> {
         if self.bytes_per_cycle_q16 == 0 {
             return None;
+        }
+        // u64 arithmetic while it cannot overflow (a sweep's hot path), u128 beyond.
+        if bytes < 1 << (63 - RATE_FRAC_BITS) {
+            return Some((bytes << RATE_FRAC_BITS).div_ceil(self.bytes_per_cycle_q16));
         }
         let num = (bytes as u128) << RATE_FRAC_BITS;
         Some(num.div_ceil(self.bytes_per_cycle_q16 as u128) as u64)

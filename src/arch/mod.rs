@@ -390,12 +390,13 @@ impl Plan {
 fn control(g: &Geometry, layers: &[LayerPlan], mems: &[Memory], scan_words: u64) -> Vec<Fsm> {
     let max_og = layers.iter().map(|l| l.out_groups).max().unwrap_or(1) as u64;
     let max_ig = layers.iter().map(|l| l.in_groups).max().unwrap_or(1) as u64;
-    let mut loop_counters = vec![
+    let mut loop_counters = Vec::with_capacity(4 + 2 * mems.len());
+    loop_counters.extend([
         Counter::new("output_group", max_og),
         Counter::new("input_group", max_ig),
         Counter::new("row", g.padded_rows as u64),
         Counter::new("column", scan_words),
-    ];
+    ]);
     // One read and one write address per memory role; instances of a role run in lockstep.
     // The DDR4 FIFOs' pointers belong to the controller (priced with it).
     for m in mems

@@ -28,8 +28,9 @@ pub struct AdderTree {
 
 impl AdderTree {
     pub fn new(inputs: u32, instances: u64, input_width: u32, cap: u32) -> AdderTree {
-        let mut stages = Vec::new();
         let mut n = inputs.max(1);
+        // ceil(log2 n) stages: sized once (a sweep builds millions of plans).
+        let mut stages = Vec::with_capacity((u32::BITS - (n - 1).leading_zeros()) as usize);
         let mut w = input_width.min(cap);
         while n > 1 {
             w = (w + 1).min(cap);

@@ -4,6 +4,7 @@
 mod devices;
 mod estimate;
 mod fit;
+mod simulate;
 
 use crate::error::Result;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -25,6 +26,8 @@ pub enum Command {
     Fit(fit::Args),
     /// The part database: capacities and clock limits per speed grade.
     Devices(devices::Args),
+    /// Cycle simulation: latency, per-layer passes and cycles, stalls by cause, DSP efficiency.
+    Simulate(simulate::Args),
 }
 
 /// Output format of a report printed to stdout.
@@ -41,6 +44,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Estimate(a) => estimate::run(a),
         Command::Fit(a) => fit::run(a),
         Command::Devices(a) => devices::run(a),
+        Command::Simulate(a) => simulate::run(a),
     }
 }
 

@@ -129,24 +129,58 @@ impl Mapping {
 /// The cheapest block-RAM shape for depth × width: fewest tiles, then fewest banks
 /// (less read mux), then fewest primitives.
 pub fn best_bram_shape(depth: u64, width: u32) -> (Shape, u64, u64) {
-    let mut best: Option<(Shape, u64, u64, f64)> = None;
-    for s in BRAM_SHAPES {
-        let cols = ceil_div(width as u64, s.width as u64);
-        let banks = ceil_div(depth, s.depth);
-        let tiles = (cols * banks) as f64 * s.tiles;
+    // The hot path of a sweep: every shape depth is a power of two (a shift) and the seven
+    // distinct widths are divided once; tiles are compared in half tiles (RAMB18 = 1).
+    let w = width as u64;
+    let cols_for = |sw: u32| -> u64 {
+        match sw {
+            1 => w,
+            2 => w.div_ceil(2),
+            4 => w.div_ceil(4),
+            9 => w.div_ceil(9),
+            18 => w.div_ceil(18),
+            36 => w.div_ceil(36),
+            _ => w.div_ceil(sw as u64),
+        }
+    };
+    let by_width = [
+        cols_for(1),
+        cols_for(2),
+        cols_for(4),
+        cols_for(9),
+        cols_for(18),
+        cols_for(36),
+        cols_for(72),
+    ];
+    let width_index = |sw: u32| match sw {
+        1 => 0,
+        2 => 1,
+        4 => 2,
+        9 => 3,
+        18 => 4,
+        36 => 5,
+        _ => 6,
+    };
+    let mut best: Option<(usize, u64, u64, u64)> = None; // (shape, cols, banks, half tiles)
+    for (i, s) in BRAM_SHAPES.iter().enumerate() {
+        debug_assert!(s.depth.is_power_of_two());
+        let cols = by_width[width_index(s.width)];
+        let sh = s.depth.trailing_zeros();
+        let banks = (depth + s.depth - 1) >> sh;
+        let halves = cols * banks * if s.tiles == 1.0 { 2 } else { 1 };
         let better = match best {
             None => true,
             Some((_, bc, bb, bt)) => {
-                tiles < bt
-                    || (tiles == bt && (banks < bb || (banks == bb && cols * banks < bc * bb)))
+                halves < bt
+                    || (halves == bt && (banks < bb || (banks == bb && cols * banks < bc * bb)))
             }
         };
         if better {
-            best = Some((s, cols, banks, tiles));
+            best = Some((i, cols, banks, halves));
         }
     }
-    let (s, c, b, _) = best.expect("shape table is not empty");
-    (s, c, b)
+    let (i, c, b, _) = best.expect("shape table is not empty");
+    (BRAM_SHAPES[i], c, b)
 }
 
 /// LUTs of a `banks`-to-1 read mux per output bit: a LUT6 is a 4:1 mux, so a tree of them
@@ -303,6 +337,48 @@ mod tests {
                 let ot =
                     (ceil_div(w as u64, o.width as u64) * ceil_div(d, o.depth)) as f64 * o.tiles;
                 assert!(t <= ot, "{d}x{w}: {s:?} vs {o:?}");
+            }
+        }
+    }
+
+    /// The original search, in floating-point tiles with divisions, for the fast one to match.
+    fn reference_shape(depth: u64, width: u32) -> (Shape, u64, u64) {
+        let mut best: Option<(Shape, u64, u64, f64)> = None;
+        for s in BRAM_SHAPES {
+            let cols = ceil_div(width as u64, s.width as u64);
+            let banks = ceil_div(depth, s.depth);
+            let tiles = (cols * banks) as f64 * s.tiles;
+            let better = match best {
+                None => true,
+                Some((_, bc, bb, bt)) => {
+                    tiles < bt
+                        || (tiles == bt && (banks < bb || (banks == bb && cols * banks < bc * bb)))
+                }
+            };
+            if better {
+                best = Some((s, cols, banks, tiles));
+            }
+        }
+        let (s, c, b, _) = best.unwrap();
+        (s, c, b)
+    }
+
+    #[test]
+    fn fast_shape_search_matches_the_reference() {
+        for d in (1..5000u64)
+            .step_by(7)
+            .chain([16384, 17680, 70720, 1 << 20, 65537])
+        {
+            for w in [
+                1u32, 2, 3, 8, 9, 16, 17, 18, 32, 36, 37, 48, 64, 72, 73, 128, 512, 2000,
+            ] {
+                let (a, ac, ab) = best_bram_shape(d, w);
+                let (b, bc, bb) = reference_shape(d, w);
+                assert_eq!(
+                    (a.depth, a.width, a.primitive, ac, ab),
+                    (b.depth, b.width, b.primitive, bc, bb),
+                    "{d}x{w}"
+                );
             }
         }
     }

@@ -30,16 +30,12 @@ pub fn components(plan: &Plan, d: &DramLink) -> [Component; 4] {
     // Command FSM, refresh/address/burst counters: as every FSM of the Plan.
     let fsm = logic::fsm(&d.controller).map(|_, v| v * ch);
     // Bank machines: open-row register + valid bit, row-hit compare, tRC timer.
-    let timer = logic::fsm(&crate::arch::Fsm {
-        name: "bank",
-        states: 0,
-        counters: vec![d.bank_timer],
-    });
+    let (timer_lut, timer_ff) = logic::counter_cost(&d.bank_timer);
     let row = d.row_bits as u64;
     let banks = d.banks as f64 * ch;
     let bank = Resources {
-        lut: (eq_compare_luts(row) as f64 + timer.lut) * banks,
-        ff: ((row + 1) as f64 + timer.ff) * banks,
+        lut: (eq_compare_luts(row) + timer_lut) as f64 * banks,
+        ff: (row + 1 + timer_ff) as f64 * banks,
         ..Resources::default()
     };
     // Data path: UI write and read data registers and byte mask per channel; a packer
@@ -123,13 +119,13 @@ mod tests {
                 .map(|c| c.resources.bram36)
         };
         // 64 feature maps of 8 tiles leave; 2 × 2 staging maps of 8 tiles and
-        // 2 FIFOs of 8 RAMB36 (512 × 72) arrive.
+        // 2 FIFOs of 15 RAMB18 (512 × 36) arrive.
         assert_eq!(tiles(&on, "feature-map memories"), Some(512.0));
         assert_eq!(tiles(&off, "feature-map memories"), Some(0.0));
         assert_eq!(tiles(&off, "DDR4 staging buffers"), Some(32.0));
         assert_eq!(tiles(&one, "DDR4 staging buffers"), Some(16.0));
-        assert_eq!(tiles(&off, "DDR4 clock-crossing FIFOs"), Some(16.0));
-        assert_eq!(on.total.bram36 - off.total.bram36, 512.0 - 32.0 - 16.0);
+        assert_eq!(tiles(&off, "DDR4 clock-crossing FIFOs"), Some(15.0));
+        assert_eq!(on.total.bram36 - off.total.bram36, 512.0 - 32.0 - 15.0);
         // The controller adds fabric logic.
         assert!(off.total.lut > on.total.lut && off.total.ff > on.total.ff);
         let s: Resources = off.components.iter().map(|c| c.resources).sum();

@@ -59,15 +59,21 @@ pub fn fsm(f: &Fsm) -> Resources {
     let mut lut = 2 * f.states as u64;
     let mut ff = f.states as u64;
     for c in &f.counters {
-        let b = c.bits as u64;
-        lut += b + b.div_ceil(6) + 1;
-        ff += b;
+        let (l, r) = counter_cost(c);
+        lut += l;
+        ff += r;
     }
     Resources {
         lut: lut as f64,
         ff: ff as f64,
         ..Resources::default()
     }
+}
+
+/// LUT and FF of one counter: incrementer, register, terminal-count compare.
+pub fn counter_cost(c: &crate::arch::Counter) -> (u64, u64) {
+    let b = c.bits as u64;
+    (b + b.div_ceil(6) + 1, b)
 }
 
 /// Accumulators: an adder of accumulator_bits per lane plus, when partial sums exist, a 2:1

@@ -48,19 +48,22 @@ pub struct Estimate {
 pub fn memory_maps(plan: &Plan, family: Family) -> Vec<MemoryMap> {
     plan.memories
         .iter()
-        .map(|m| {
-            let mapping = bram::map_memory(m, family);
-            MemoryMap {
-                role: m.role,
-                count: m.count,
-                depth: m.depth,
-                width: m.width,
-                storage: m.storage,
-                mapping,
-                total: mapping.per_instance.map(|_, v| v * m.count as f64),
-            }
-        })
+        .map(|m| memory_map(m, family))
         .collect()
+}
+
+/// One memory with its mapping.
+pub fn memory_map(m: &crate::arch::Memory, family: Family) -> MemoryMap {
+    let mapping = bram::map_memory(m, family);
+    MemoryMap {
+        role: m.role,
+        count: m.count,
+        depth: m.depth,
+        width: m.width,
+        storage: m.storage,
+        mapping,
+        total: mapping.per_instance.map(|_, v| v * m.count as f64),
+    }
 }
 
 fn memory_component_name(role: MemoryRole) -> &'static str {
@@ -92,7 +95,7 @@ pub fn estimate(plan: &Plan, part: &Part) -> Estimate {
     let e = &plan.engine;
     let dsp = dsp::count(plan, family);
     let dsp_name = family.dsp_name();
-    let mut c: Vec<Component> = Vec::with_capacity(16);
+    let mut c: Vec<Component> = Vec::with_capacity(24);
 
     c.push(Component {
         name: "multipliers",
@@ -146,7 +149,7 @@ pub fn estimate(plan: &Plan, part: &Part) -> Estimate {
         primitive: "LUT6, FDRE",
         resources: rq.map(|_, v| v * e.requant_lanes as f64),
     });
-    for mm in memory_maps(plan, family) {
+    for mm in plan.memories.iter().map(|m| memory_map(m, family)) {
         c.push(Component {
             name: memory_component_name(mm.role),
             primitive: storage_primitive(mm.storage, family),

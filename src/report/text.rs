@@ -201,3 +201,177 @@ pub fn verdict(ev: &Evaluation) -> String {
     }
     s
 }
+
+/// The report of `simulate`: totals, where the cycles go, stalls, layers, DDR4, clock.
+pub fn simulation(
+    ev: &Evaluation,
+    r: &crate::sim::SimResult,
+    paper: Option<&PaperReference>,
+) -> String {
+    use crate::sim::{Breakdown, Stalls, Timing};
+    let plan = &ev.plan;
+    let t = Timing::from_cycles(plan, r.summary.cycles, r.mode);
+    let cycles = r.summary.cycles as f64;
+    let mut s = String::new();
+    let pc: u64 = r.layers.iter().map(|l| l.pass_cycles).sum();
+    let mean = pc as f64 / r.summary.passes.max(1) as f64;
+    let _ = writeln!(
+        s,
+        "total {} cycles = {:.3} ms at {} MHz ({:.1} fps) [{}]",
+        thousands(cycles),
+        t.latency_ms,
+        plan.clock_mhz,
+        t.fps,
+        r.mode.describe()
+    );
+    let per: Vec<String> = r.layers.iter().map(|l| format!("{}", l.passes)).collect();
+    let _ = writeln!(
+        s,
+        "{} passes (per layer: {}); cycles per pass: min {}, max {}, mean {:.1}",
+        r.summary.passes,
+        per.join(" + "),
+        thousands(
+            r.layers
+                .iter()
+                .map(|l| l.min_pass_cycles)
+                .min()
+                .unwrap_or(0) as f64
+        ),
+        thousands(
+            r.layers
+                .iter()
+                .map(|l| l.max_pass_cycles)
+                .max()
+                .unwrap_or(0) as f64
+        ),
+        mean
+    );
+    let _ = writeln!(
+        s,
+        "DSP efficiency {:.1} % (useful MACs / ({} multipliers x cycles)); {:.1} GOP/s achieved (1 MAC = 2 ops)",
+        t.dsp_efficiency * 100.0,
+        thousands(plan.engine.mult.count as f64),
+        t.gops(plan)
+    );
+    if let Some(p) = paper {
+        let _ = writeln!(
+            s,
+            "paper: {} ms ({} model), about {} cycles per pass ({} model); the paper's \"352 times\" is 11 x 32, the engine runs {} passes",
+            p.latency_ms,
+            error_pct(t.latency_ms, p.latency_ms),
+            thousands(p.cycles_per_pass),
+            error_pct(mean, p.cycles_per_pass),
+            r.summary.passes
+        );
+    }
+    let clock: Vec<_> = ev
+        .fit
+        .violations
+        .iter()
+        .filter(|v| v.resource == "clock_mhz")
+        .collect();
+    if clock.is_empty() {
+        let _ = writeln!(
+            s,
+            "clock {} MHz is within the DSP and memory fmax of {} speed grade {}",
+            plan.clock_mhz, ev.part.name, ev.speed_grade
+        );
+    } else {
+        for v in clock {
+            let _ = writeln!(
+                s,
+                "CLOCK VIOLATION: {} MHz > {} MHz ({}); the cycles above assume it closes",
+                v.used, v.limit, v.reason
+            );
+        }
+    }
+
+    s.push_str("\nWhere the cycles go\n");
+    let b = &r.summary.breakdown;
+    let mut tb = Table::new(["phase", "cycles", "share", "what"]);
+    let what = |k: &str| match k {
+        "stream" => "scan cycles that complete an output word",
+        "fill" => "line-buffer fill: (K-1) lines + lookahead before the first window",
+        "edge" => "row wrap of the window (no output)",
+        "drain" => "pipeline latency after a pass's last read",
+        "pass_turnaround" => "loop FSM between passes",
+        "load" => "padding-RAM writes of each layer's input",
+        "layer_turnaround" => "layer FSM transitions",
+        "weight_load" => "stall: shadow weights not ready",
+        "port_conflict" => "stall: channels sharing a padding-RAM write port",
+        "ddr4_read" => "stall: load waits for DDR4 read data",
+        "ddr4_write" => "stall: waits for a DDR4 write-back",
+        _ => "",
+    };
+    for k in Breakdown::PHASES.iter().chain(Stalls::CAUSES.iter()) {
+        let v = b.get(k) as f64;
+        tb.row([
+            k.to_string(),
+            thousands(v),
+            pct(v / cycles.max(1.0)),
+            what(k).to_string(),
+        ]);
+    }
+    tb.row([
+        "total".to_string(),
+        thousands(b.total() as f64),
+        pct(b.total() as f64 / cycles.max(1.0)),
+        String::new(),
+    ]);
+    s.push_str(&tb.render());
+
+    s.push_str("\nPer layer\n");
+    let mut tl = Table::new([
+        "layer",
+        "passes",
+        "in x out groups",
+        "cycles",
+        "ms",
+        "cycles/pass",
+        "load cycles",
+        "stall cycles",
+    ]);
+    for (l, lp) in r.layers.iter().zip(&plan.layers) {
+        tl.row([
+            l.layer.to_string(),
+            l.passes.to_string(),
+            format!("{} x {}", lp.in_groups, lp.out_groups),
+            thousands(l.cycles() as f64),
+            format!("{:.3}", l.cycles() as f64 / (plan.clock_mhz * 1e3)),
+            if l.min_pass_cycles == l.max_pass_cycles {
+                thousands(l.min_pass_cycles as f64)
+            } else {
+                format!(
+                    "{}-{}",
+                    thousands(l.min_pass_cycles as f64),
+                    thousands(l.max_pass_cycles as f64)
+                )
+            },
+            thousands(l.breakdown.load as f64),
+            thousands(l.breakdown.stalls.total() as f64),
+        ]);
+    }
+    s.push_str(&tl.render());
+
+    if let Some(d) = &plan.dram {
+        let a = &r.summary.accesses;
+        let _ = writeln!(
+            s,
+            "\nDDR4: {} channel(s), {:.2} GB/s peak, {:.2} GB/s sustained = {:.2} bytes/cycle at {} MHz; \
+             read latency {} cycles; write-back {} ({} staging buffer(s) of one pass each)\n\
+             traffic: {:.2} MiB read, {:.2} MiB written per inference ({} KiB per output map)",
+            d.channels,
+            d.peak_gbps,
+            d.sustained_gbps,
+            d.bytes_per_cycle_q16 as f64 / (1u64 << crate::arch::RATE_FRAC_BITS) as f64,
+            plan.clock_mhz,
+            d.read_latency,
+            if d.overlap { "overlapped with compute" } else { "not overlapped" },
+            d.staging_buffers,
+            a.ddr4_read_bytes as f64 / 1048576.0,
+            a.ddr4_write_bytes as f64 / 1048576.0,
+            d.map_bytes / 1024,
+        );
+    }
+    s
+}

@@ -305,9 +305,10 @@ pub fn check(plan: &Plan) -> Result<()> {
     if let Some(d) = &plan.dram {
         if d.bytes_per_cycle_q16 == 0 {
             return Err(Error::Invalid(format!(
-                "the plan cannot run: feature maps are in DDR4 but the link moves {} GB/s \
-                 ({} channel(s) × burst efficiency), under 1/65536 byte per cycle at {} MHz",
-                d.sustained_gbps, d.channels, plan.clock_mhz
+                "the plan cannot run: feature maps are in DDR4 but the link sustains {:e} GB/s \
+                 (accelerator.ddr4: channels × channel_gbps × burst_efficiency), under 1/65536 \
+                 byte per cycle at {} MHz",
+                d.sustained_gbps, plan.clock_mhz
             )));
         }
     }
