@@ -232,12 +232,23 @@ impl Plan {
         let lanes = a.pixels_per_cycle as u64;
         let k2 = (k * k) as u64;
 
+        // Only two input and two output channel counts occur: divide once for each.
+        let groups_in = |c: u32| ceil_div(c as u64, units) as u32;
+        let groups_out = |c: u32| ceil_div(c as u64, fpu) as u32;
+        let (ig_first, ig_hidden) = (groups_in(n.input_channels), groups_in(n.filters));
+        let (og_hidden, og_last) = (groups_out(n.filters), groups_out(n.classes));
         let layers: Vec<LayerPlan> = (1..=n.layers)
             .map(|i| {
-                let cin = if i == 1 { n.input_channels } else { n.filters };
-                let cout = if i == n.layers { n.classes } else { n.filters };
-                let ig = ceil_div(cin as u64, units) as u32;
-                let og = ceil_div(cout as u64, fpu) as u32;
+                let (cin, ig) = if i == 1 {
+                    (n.input_channels, ig_first)
+                } else {
+                    (n.filters, ig_hidden)
+                };
+                let (cout, og) = if i == n.layers {
+                    (n.classes, og_last)
+                } else {
+                    (n.filters, og_hidden)
+                };
                 LayerPlan {
                     index: i,
                     in_channels: cin,

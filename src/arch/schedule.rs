@@ -55,8 +55,13 @@ pub struct Schedule {
     /// Cycles from a load reading its source word to the padding-RAM write: the source's
     /// read latency (feature map, or the DDR4 read FIFO) plus one write register.
     pub copy_latency: u32,
-    /// Cycles to fill one unit's shadow weights: filters_per_unit × K² words from the
-    /// weight memory (one per cycle, every unit in parallel) plus its read latency.
+    /// Words one unit's shadow weights hold: filters_per_unit × K² (the load always
+    /// fills every slot; a partial last output group loads zeros).
+    pub weight_words: u64,
+    /// Read latency of the weight memory.
+    pub weight_read_latency: u32,
+    /// Cycles to fill one unit's shadow weights: weight_words reads (one per cycle, every
+    /// unit in parallel) plus the read latency.
     pub weight_load_cycles: u64,
     /// Loop-FSM cycles between passes (its states that move no data).
     pub pass_turnaround: u32,
@@ -98,6 +103,8 @@ pub(super) fn schedule(
         // window register (1) + engine pipeline + accumulator register (1) + requant.
         pass_latency: scan_read_latency + 1 + e.pipeline_depth() + 1 + e.requant_latency,
         copy_latency: source_read_latency + 1,
+        weight_words: e.filters_per_unit as u64 * k * k,
+        weight_read_latency,
         weight_load_cycles: e.filters_per_unit as u64 * k * k + weight_read_latency as u64,
         // The loop FSM's control-only states other than `idle` run once between passes.
         pass_turnaround: one_cycle_states - 1,

@@ -143,8 +143,8 @@ pub(super) fn run(plan: &Plan, want_passes: bool) -> (Vec<LayerRecord>, Vec<Pass
     let mask: u128 = (1u128 << lat) - 1;
     let dram = plan.dram.as_ref();
     let cap = dram.map_or(usize::MAX, |d| d.staging_buffers as usize);
-    let weight_words = plan.engine.filters_per_unit as u64 * (g.kernel as u64).pow(2);
-    let weight_latency = (s.weight_load_cycles - weight_words) as u32;
+    let weight_words = s.weight_words;
+    let weight_latency = s.weight_read_latency;
     let total_passes = plan.total_passes();
     let n_layers = plan.layers.len();
 

@@ -245,7 +245,7 @@ fn start(plan: &Plan) -> Carry {
 fn layers_with(
     plan: &Plan,
     mut per_layer: impl FnMut(&Plan, &LayerPlan, &mut Carry, &mut LayerRecord),
-    mut out: impl FnMut(LayerRecord),
+    mut out: impl FnMut(&LayerRecord),
 ) {
     let mut c = start(plan);
     let last = plan.layers.len().saturating_sub(1);
@@ -255,27 +255,27 @@ fn layers_with(
         if i == last {
             finish(plan, &mut c, &mut r);
         }
-        out(r);
+        out(&r);
     }
 }
 
 /// Totals in closed form, without allocating.
 pub(super) fn summary(plan: &Plan) -> Summary {
     let mut s = Summary::default();
-    layers_with(plan, closed, |r| s.add_layer(&r));
+    layers_with(plan, closed, |r| s.add_layer(r));
     s
 }
 
 /// Per-layer records in closed form.
 pub(super) fn layers(plan: &Plan) -> Vec<LayerRecord> {
     let mut v = Vec::with_capacity(plan.layers.len());
-    layers_with(plan, closed, |r| v.push(r));
+    layers_with(plan, closed, |r| v.push(*r));
     v
 }
 
 /// Per-pass records from the recurrence.
 pub(super) fn passes(plan: &Plan) -> Vec<PassRecord> {
     let mut v = Vec::with_capacity(plan.total_passes() as usize);
-    layers_with(plan, |p, l, c, r| walk(p, l, c, r, |x| v.push(x)), |_| {});
+    layers_with(plan, |p, l, c, r| walk(p, l, c, r, |x| v.push(x)), |_: &LayerRecord| {});
     v
 }
