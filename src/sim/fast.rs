@@ -276,6 +276,10 @@ pub(super) fn layers(plan: &Plan) -> Vec<LayerRecord> {
 /// Per-pass records from the recurrence.
 pub(super) fn passes(plan: &Plan) -> Vec<PassRecord> {
     let mut v = Vec::with_capacity(plan.total_passes() as usize);
-    layers_with(plan, |p, l, c, r| walk(p, l, c, r, |x| v.push(x)), |_: &LayerRecord| {});
+    layers_with(
+        plan,
+        |p, l, c, r| walk(p, l, c, r, |x| v.push(x)),
+        |_: &LayerRecord| {},
+    );
     v
 }
