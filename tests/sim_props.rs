@@ -30,7 +30,7 @@ struct Small {
 fn small() -> impl Strategy<Value = Small> {
     (
         (1u32..7, 1u32..14, prop::sample::select(vec![1u32, 3, 5])),
-        (1u32..6, 1u32..7, 2u32..4, 2u32..5),
+        (1u32..6, 1u32..7, 2u32..4, 2u32..7),
         (1u32..5, 1u32..5, 1u32..5),
         (
             prop::sample::select(vec![

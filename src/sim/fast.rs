@@ -259,10 +259,50 @@ fn layers_with(
     }
 }
 
-/// Totals in closed form, without allocating.
+/// Totals in closed form, without allocating. A layer's schedule depends on the time only
+/// through differences (every step is a max or a sum of times), and the hidden layers are
+/// identical; so once a hidden layer starts with the same (weights ready − t, bus free − t)
+/// as the previous hidden layer, every remaining hidden layer repeats it exactly and is
+/// added in one step.
 pub(super) fn summary(plan: &Plan) -> Summary {
     let mut s = Summary::default();
-    layers_with(plan, closed, |r| s.add_layer(r));
+    let mut c = start(plan);
+    let n = plan.layers.len();
+    let mut prev: Option<((u64, u64), LayerRecord)> = None;
+    let mut i = 0;
+    while i < n {
+        let l = &plan.layers[i];
+        let hidden = i > 0 && i + 1 < n;
+        let rel = (
+            c.weights_ready.wrapping_sub(c.t),
+            c.bus_free.wrapping_sub(c.t),
+        );
+        if let (true, Some((prel, rec))) = (hidden, &prev) {
+            if *prel == rel {
+                let k = (n - 1 - i) as u64;
+                let shift = k * rec.cycles();
+                s.passes += k * rec.passes as u64;
+                s.breakdown.add_scaled(&rec.breakdown, k);
+                s.accesses.add_scaled(&rec.accesses, k);
+                c.t += shift;
+                c.weights_ready = c.weights_ready.wrapping_add(shift);
+                c.bus_free = c.bus_free.wrapping_add(shift);
+                s.cycles = c.t;
+                i = n - 1;
+                continue;
+            }
+        }
+        let mut r = head(plan, l, &mut c);
+        closed(plan, l, &mut c, &mut r);
+        if i + 1 == n {
+            finish(plan, &mut c, &mut r);
+        }
+        s.add_layer(&r);
+        if hidden {
+            prev = Some((rel, r));
+        }
+        i += 1;
+    }
     s
 }
 

@@ -79,10 +79,15 @@ impl Stalls {
     }
 
     pub fn add(&mut self, o: &Stalls) {
-        self.weight_load += o.weight_load;
-        self.port_conflict += o.port_conflict;
-        self.ddr4_read += o.ddr4_read;
-        self.ddr4_write += o.ddr4_write;
+        self.add_scaled(o, 1);
+    }
+
+    /// Adds `k` times `o`.
+    pub fn add_scaled(&mut self, o: &Stalls, k: u64) {
+        self.weight_load += k * o.weight_load;
+        self.port_conflict += k * o.port_conflict;
+        self.ddr4_read += k * o.ddr4_read;
+        self.ddr4_write += k * o.ddr4_write;
     }
 }
 
@@ -143,14 +148,19 @@ impl Breakdown {
     }
 
     pub fn add(&mut self, o: &Breakdown) {
-        self.fill += o.fill;
-        self.stream += o.stream;
-        self.edge += o.edge;
-        self.drain += o.drain;
-        self.pass_turnaround += o.pass_turnaround;
-        self.load += o.load;
-        self.layer_turnaround += o.layer_turnaround;
-        self.stalls.add(&o.stalls);
+        self.add_scaled(o, 1);
+    }
+
+    /// Adds `k` times `o`.
+    pub fn add_scaled(&mut self, o: &Breakdown, k: u64) {
+        self.fill += k * o.fill;
+        self.stream += k * o.stream;
+        self.edge += k * o.edge;
+        self.drain += k * o.drain;
+        self.pass_turnaround += k * o.pass_turnaround;
+        self.load += k * o.load;
+        self.layer_turnaround += k * o.layer_turnaround;
+        self.stalls.add_scaled(&o.stalls, k);
     }
 }
 
@@ -173,13 +183,18 @@ pub struct Accesses {
 
 impl Accesses {
     pub fn add(&mut self, o: &Accesses) {
-        self.pad_writes += o.pad_writes;
-        self.pad_reads += o.pad_reads;
-        self.out_writes += o.out_writes;
-        self.psum_reads += o.psum_reads;
-        self.psum_writes += o.psum_writes;
-        self.ddr4_read_bytes += o.ddr4_read_bytes;
-        self.ddr4_write_bytes += o.ddr4_write_bytes;
+        self.add_scaled(o, 1);
+    }
+
+    /// Adds `k` times `o`.
+    pub fn add_scaled(&mut self, o: &Accesses, k: u64) {
+        self.pad_writes += k * o.pad_writes;
+        self.pad_reads += k * o.pad_reads;
+        self.out_writes += k * o.out_writes;
+        self.psum_reads += k * o.psum_reads;
+        self.psum_writes += k * o.psum_writes;
+        self.ddr4_read_bytes += k * o.ddr4_read_bytes;
+        self.ddr4_write_bytes += k * o.ddr4_write_bytes;
     }
 }
 
