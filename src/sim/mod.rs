@@ -311,6 +311,11 @@ pub fn check(plan: &Plan) -> Result<()> {
             plan.clock_mhz
         )));
     }
+    if plan.layers.is_empty() {
+        return Err(Error::Invalid(
+            "the plan cannot run: it has no layers".into(),
+        ));
+    }
     if plan.schedule.pass_latency >= 127 {
         return Err(Error::Invalid(format!(
             "the plan's pipeline is {} stages deep; the simulator models at most 126",

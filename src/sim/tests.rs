@@ -55,6 +55,15 @@ fn paper_pass_anatomy() {
     assert_eq!(x.stalls.total(), 0);
     // The weight load (2 × 25 words + 2) hides under the previous pass.
     assert_eq!(r.summary.breakdown.stalls, Stalls::default());
+    // Loads write only real pixels (64 × 256 per channel, not 68 × 260): the zeros are
+    // pre-stored. 16 input channels, then 64 maps for each of layers 2–11.
+    assert_eq!(r.summary.accesses.pad_writes, (16 + 10 * 64) * 64 * 256);
+    assert_eq!(
+        r.layers[0].breakdown.load,
+        64 * 256 + p.schedule.copy_latency as u64
+    );
+    // Scans read all 68 × 260 words of every unit holding a channel.
+    assert_eq!(r.layers[1].accesses.pad_reads, 32 * 64 * 68 * 260);
 }
 
 #[test]
