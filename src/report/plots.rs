@@ -6,6 +6,7 @@ use crate::util::fsio::write_atomic;
 use plotters::coord::ranged1d::AsRangedCoord;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 const W: u32 = 1100;
@@ -333,7 +334,7 @@ where
                 .draw_series(LineSeries::new(pts, color.stroke_width(1)))
                 .map_err(draw_err)?;
         }
-        let ylab = along(yr, 0.02 + 0.045 * (i % 5) as f64, log_y);
+        let ylab = along(yr, 0.02 + 0.04 * (i % 8) as f64, log_y);
         chart
             .draw_series(std::iter::once(Text::new(
                 format!(" {}", v.label),
@@ -351,16 +352,32 @@ where
         chart
             .draw_series(std::iter::once(TriangleMarker::new((m.x, m.y), 9, style)))
             .map_err(draw_err)?;
-        // Labels of nearby markers are stacked: the k-th one a line lower.
+        // Labels of nearby markers are stacked a line apart; a marker in the right part of the
+        // plot gets its label on its left so the text stays inside.
+        let frac = if log_x {
+            (m.x / xr.0).ln() / (xr.1 / xr.0).ln()
+        } else {
+            (m.x - xr.0) / (xr.1 - xr.0)
+        };
+        let right = frac > 0.55;
         let dy = 18 * i as i32;
+        let font = ("sans-serif", 14).into_font().color(&m.color);
+        let (text, dx, font) = if right {
+            (
+                format!("{}  ", m.label),
+                -4,
+                font.pos(Pos::new(HPos::Right, VPos::Top)),
+            )
+        } else {
+            (
+                format!("  {}", m.label),
+                4,
+                font.pos(Pos::new(HPos::Left, VPos::Top)),
+            )
+        };
         chart
             .draw_series(std::iter::once(
-                EmptyElement::at((m.x, m.y))
-                    + Text::new(
-                        format!("  {}", m.label),
-                        (4, dy - 8),
-                        ("sans-serif", 14).into_font().color(&m.color),
-                    ),
+                EmptyElement::at((m.x, m.y)) + Text::new(text, (dx, dy - 8), font),
             ))
             .map_err(draw_err)?;
     }

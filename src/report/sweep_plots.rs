@@ -156,17 +156,23 @@ fn scatter(s: &Summary, pts: &PlotPoints, front: &HashSet<u64>, kind: Kind) -> S
             filled: false,
         });
     }
+    // With many parts only their capacities are drawn, labelled by name.
+    let many = s.parts.len() > 3;
     for part in &s.parts {
         let cap = part.capacity.get(kind);
         if cap > 0.0 {
             sc.vlines.push(VLine {
                 x: cap,
-                label: format!("{} capacity {}", part.name, thousands(cap)),
+                label: if many {
+                    part.name.trim_start_matches("XC").to_string()
+                } else {
+                    format!("{} capacity {}", part.name, thousands(cap))
+                },
                 dashed: false,
             });
         }
         let lim = part.limits.get(kind);
-        if lim > 0.0 && lim < cap {
+        if !many && lim > 0.0 && lim < cap {
             sc.vlines.push(VLine {
                 x: lim,
                 label: format!("{} budget {}", part.name, thousands(lim)),
