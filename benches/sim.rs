@@ -82,7 +82,7 @@ fn sweep_point<M: Measurement>(c: &mut Criterion<M>) {
         b.iter(|| {
             for dp in &pts {
                 let plan = Plan::new(black_box(dp));
-                let e = estimate(&plan, &part);
+                let e = estimate(&plan, part);
                 let s = sim::fast(&plan).unwrap();
                 black_box((e.total, s.cycles));
             }
@@ -99,7 +99,7 @@ fn sweep_point<M: Measurement>(c: &mut Criterion<M>) {
     g.bench_function("estimate", |b| {
         b.iter(|| {
             for p in &plans {
-                black_box(estimate(black_box(p), &part).total);
+                black_box(estimate(black_box(p), part).total);
             }
         })
     });

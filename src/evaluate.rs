@@ -38,6 +38,7 @@ pub fn evaluate(dp: &DesignPoint, part: Option<Part>) -> Result<Evaluation> {
         &dp.target.budget_pct,
         plan.clock_mhz,
     );
+    // A plan that cannot run (no DDR4 bandwidth) is an error here, with its reason.
     let timing = sim::fast_timing(&plan)?;
     Ok(Evaluation {
         plan,
@@ -46,5 +47,19 @@ pub fn evaluate(dp: &DesignPoint, part: Option<Part>) -> Result<Evaluation> {
         estimate,
         fit,
         timing,
+    })
+}
+
+/// The timing model every evaluation uses (the sweep's too): the simulator's fast mode
+/// (cycle-exact closed form). A plan that cannot run (a DDR4 link slower than 1/65536 byte
+/// per cycle) gets infinite latency and 0 fps, so any latency or fps constraint rejects it.
+pub fn timing(plan: &Plan) -> Timing {
+    sim::fast_timing(plan).unwrap_or(Timing {
+        cycles: u64::MAX,
+        latency_ms: f64::INFINITY,
+        fps: 0.0,
+        clock_mhz: plan.clock_mhz,
+        dsp_efficiency: 0.0,
+        mode: sim::Mode::Fast,
     })
 }

@@ -4,7 +4,11 @@
 mod devices;
 mod estimate;
 mod fit;
+mod optimize;
+mod plot;
+mod scans;
 mod simulate;
+mod sweep;
 
 use crate::error::Result;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -28,6 +32,14 @@ pub enum Command {
     Devices(devices::Args),
     /// Cycle simulation: latency, per-layer passes and cycles, stalls by cause, DSP efficiency.
     Simulate(simulate::Args),
+    /// Evaluate every point of a sweep file; write points, Pareto front, summary and plots.
+    Sweep(sweep::Args),
+    /// Redraw the plots of a finished sweep from its report folder.
+    Plot(plot::Args),
+    /// The best design of a sweep's space as an integer linear program, and its memory placement.
+    Optimize(optimize::Args),
+    /// LiDAR scans: synthetic KITTI-format scans, inspection, projection pictures.
+    Scans(scans::Args),
 }
 
 /// Output format of a report printed to stdout.
@@ -45,6 +57,10 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Fit(a) => fit::run(a),
         Command::Devices(a) => devices::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Sweep(a) => sweep::run(a),
+        Command::Plot(a) => plot::run(a),
+        Command::Optimize(a) => optimize::run(a),
+        Command::Scans(a) => scans::run(a),
     }
 }
 

@@ -109,9 +109,9 @@ mod tests {
     #[test]
     fn ddr4_replaces_feature_bram_with_buffers() {
         let part = lookup("xcku115").unwrap();
-        let on = super::super::estimate(&Plan::new(&DesignPoint::paper()), &part);
-        let off = super::super::estimate(&ddr_paper(true), &part);
-        let one = super::super::estimate(&ddr_paper(false), &part);
+        let on = super::super::estimate(&Plan::new(&DesignPoint::paper()), part);
+        let off = super::super::estimate(&ddr_paper(true), part);
+        let one = super::super::estimate(&ddr_paper(false), part);
         let tiles = |e: &super::super::Estimate, n: &str| {
             e.components
                 .iter()
