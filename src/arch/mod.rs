@@ -378,7 +378,10 @@ impl Plan {
 
     /// Useful multiply-accumulates of one inference.
     pub fn total_macs(&self) -> u64 {
-        self.layers.iter().map(|l| l.macs).sum()
+        // Saturating: the largest validated networks would overflow a plain sum.
+        self.layers
+            .iter()
+            .fold(0u64, |a, l| a.saturating_add(l.macs))
     }
 
     /// The memory of a role, if the plan has one.

@@ -103,12 +103,22 @@ pub struct PartLimits {
     pub limits: Resources,
 }
 
-/// Cycles of one layer of a chosen point.
+/// Cycles of one layer of a chosen point, by where they go (from the cycle simulator).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LayerCycles {
     pub layer: u32,
     pub passes: u32,
     pub cycles: u64,
+    /// Scan cycles that complete an output word.
+    pub stream: u64,
+    /// Line-buffer fill and the window's row wrap.
+    pub fill: u64,
+    /// Padding-RAM writes of the layer's input.
+    pub load: u64,
+    /// Pipeline drain and FSM turnarounds.
+    pub control: u64,
+    /// Stall cycles of every cause (DDR4, ports, weights).
+    pub stalls: u64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -157,15 +167,26 @@ pub struct Summary {
 /// Front points listed in summary.json.
 pub const FRONT_IN_JSON: usize = 1000;
 
-/// The per-layer cycles of a point, from the timing model.
+/// The per-layer cycles of a point, from the cycle simulator's fast mode (empty when the
+/// plan cannot run).
 pub fn per_layer(plan: &Plan) -> Vec<LayerCycles> {
-    let per_pass = plan.stream_cycles_per_pass();
-    plan.layers
+    let Ok(r) = crate::sim::simulate(plan, crate::sim::Mode::Fast, false) else {
+        return Vec::new();
+    };
+    r.layers
         .iter()
-        .map(|l| LayerCycles {
-            layer: l.index,
-            passes: l.passes,
-            cycles: l.passes as u64 * per_pass,
+        .map(|l| {
+            let b = &l.breakdown;
+            LayerCycles {
+                layer: l.layer,
+                passes: l.passes,
+                cycles: l.end - l.start,
+                stream: b.stream,
+                fill: b.fill + b.edge,
+                load: b.load,
+                control: b.drain + b.pass_turnaround + b.layer_turnaround,
+                stalls: b.stalls.total(),
+            }
         })
         .collect()
 }

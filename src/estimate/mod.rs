@@ -161,8 +161,10 @@ pub fn estimate(plan: &Plan, part: &Part) -> Estimate {
     let pad_width = plan
         .memory(MemoryRole::PaddingRam)
         .map_or(0, |m| m.width as u64);
+    // One write enable per on-chip feature map (off-chip maps are written by the DDR4 path).
     let fm_count = plan
         .memory(MemoryRole::FeatureMap)
+        .filter(|m| m.storage != crate::config::Storage::Ddr4)
         .map_or(0, |m| m.count as u64);
     c.push(Component {
         name: "padding-RAM input mux",

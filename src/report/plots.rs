@@ -402,6 +402,8 @@ pub struct Bars {
     pub series: Vec<(String, Vec<f64>)>,
     /// A horizontal reference line (e.g. 100 %).
     pub hline: Option<(f64, String)>,
+    /// Stack the series in one bar per category instead of side by side.
+    pub stacked: bool,
 }
 
 const PALETTE: [RGBColor; 8] = [
@@ -419,15 +421,26 @@ const PALETTE: [RGBColor; 8] = [
 pub fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) -> Result<()> {
     root.fill(&WHITE).map_err(draw_err)?;
     let ncat = b.categories.len().max(1) as f64;
-    let ymax = b
-        .series
+    let tops: Vec<f64> = if b.stacked {
+        (0..b.categories.len())
+            .map(|c| {
+                b.series
+                    .iter()
+                    .map(|s| s.1.get(c).copied().filter(|v| v.is_finite()).unwrap_or(0.0))
+                    .sum()
+            })
+            .collect()
+    } else {
+        b.series.iter().flat_map(|s| s.1.iter().copied()).collect()
+    };
+    let ymax = tops
         .iter()
-        .flat_map(|s| s.1.iter().copied())
+        .copied()
         .chain(b.hline.iter().map(|h| h.0))
         .filter(|v| v.is_finite())
         .fold(0.0f64, f64::max)
         .max(1e-9)
-        * 1.18;
+        * if b.stacked { 1.4 } else { 1.18 };
     let mut chart = ChartBuilder::on(root)
         .caption(&b.title, ("sans-serif", 22).into_font())
         .margin(14)
@@ -456,17 +469,24 @@ pub fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) ->
         .axis_desc_style(("sans-serif", 16))
         .draw()
         .map_err(draw_err)?;
-    let ns = b.series.len().max(1) as f64;
+    let ns = if b.stacked {
+        1.0
+    } else {
+        b.series.len().max(1) as f64
+    };
     let width = 0.8 / ns;
+    let mut base = vec![0.0f64; b.categories.len()];
     for (si, (name, vals)) in b.series.iter().enumerate() {
         let color = PALETTE[si % PALETTE.len()];
+        let slot = if b.stacked { 0.0 } else { si as f64 };
         let rects: Vec<_> = vals
             .iter()
             .enumerate()
             .filter(|(_, v)| v.is_finite())
             .map(|(ci, v)| {
-                let x0 = ci as f64 - 0.4 + si as f64 * width;
-                Rectangle::new([(x0, 0.0), (x0 + width * 0.92, *v)], color.filled())
+                let x0 = ci as f64 - 0.4 + slot * width;
+                let y0 = if b.stacked { base[ci] } else { 0.0 };
+                Rectangle::new([(x0, y0), (x0 + width * 0.92, y0 + v)], color.filled())
             })
             .collect();
         chart
@@ -474,12 +494,29 @@ pub fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) ->
             .map_err(draw_err)?
             .label(name.clone())
             .legend(move |(x, y)| Rectangle::new([(x - 6, y - 6), (x + 6, y + 6)], color.filled()));
+        if b.stacked {
+            for (ci, v) in vals.iter().enumerate().filter(|(_, v)| v.is_finite()) {
+                base[ci] += v;
+            }
+            continue;
+        }
         for (ci, v) in vals.iter().enumerate().filter(|(_, v)| v.is_finite()) {
-            let x0 = ci as f64 - 0.4 + si as f64 * width;
+            let x0 = ci as f64 - 0.4 + slot * width;
             chart
                 .draw_series(std::iter::once(Text::new(
                     fmt_tick(*v),
                     (x0, v + ymax * 0.012),
+                    ("sans-serif", 12).into_font(),
+                )))
+                .map_err(draw_err)?;
+        }
+    }
+    if b.stacked {
+        for (ci, top) in base.iter().enumerate() {
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    fmt_tick(*top),
+                    (ci as f64 - 0.4, top + ymax * 0.012),
                     ("sans-serif", 12).into_font(),
                 )))
                 .map_err(draw_err)?;

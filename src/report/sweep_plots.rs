@@ -194,6 +194,7 @@ fn utilization(s: &Summary) -> Bars {
         categories: kinds.iter().map(|k| k.key().to_uppercase()).collect(),
         series: Vec::new(),
         hline: Some((100.0, "100 % of the part".into())),
+        stacked: false,
     };
     let mut seen = HashSet::new();
     for best in &s.best {
@@ -243,6 +244,9 @@ fn pct(frac: f64) -> f64 {
 }
 
 fn per_layer(s: &Summary) -> Bars {
+    let phase = |f: fn(&crate::dse::summary::LayerCycles) -> u64| -> Vec<f64> {
+        s.per_layer.iter().map(|l| f(l) as f64).collect()
+    };
     Bars {
         title: format!(
             "{}: cycles per layer of point #{} (best {})",
@@ -250,17 +254,21 @@ fn per_layer(s: &Summary) -> Bars {
             s.per_layer_point.unwrap_or(0),
             s.objective_metrics.first().cloned().unwrap_or_default()
         ),
-        y_label: "cycles".into(),
+        y_label: "cycles (p = passes)".into(),
         categories: s
             .per_layer
             .iter()
             .map(|l| format!("L{} ({}p)", l.layer, l.passes))
             .collect(),
-        series: vec![(
-            "cycles (p = passes)".into(),
-            s.per_layer.iter().map(|l| l.cycles as f64).collect(),
-        )],
+        series: vec![
+            ("streaming".into(), phase(|l| l.stream)),
+            ("line-buffer fill and row wrap".into(), phase(|l| l.fill)),
+            ("loading the layer input".into(), phase(|l| l.load)),
+            ("drain and FSM turnaround".into(), phase(|l| l.control)),
+            ("stalls (DDR4, ports, weights)".into(), phase(|l| l.stalls)),
+        ],
         hline: None,
+        stacked: true,
     }
 }
 
