@@ -1,11 +1,14 @@
 //! A sweep from file to report folder: points.csv streamed, then pareto.csv,
 //! summary.md, summary.json and the plots, all staged and swapped into place at the end.
 
+use super::record::Record;
 use super::spec::SweepSpec;
 use super::summary::{self, Summary};
-use super::sweep::{self, CsvSink};
+use super::sweep::{self, CsvSink, Sink};
 use crate::error::{Error, Result};
+use crate::report::sweep_plots::PlotCells;
 use crate::util::fsio::{write_atomic, StagedDir};
+use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -26,11 +29,15 @@ pub fn run_to_dir(spec: &SweepSpec, opts: &RunOptions) -> Result<(Summary, PathB
     let points_path = staged.path("points.csv");
     let pname = opts.out.join("points.csv").display().to_string();
     let file = std::fs::File::create(&points_path).map_err(|e| Error::io(&pname, e))?;
-    let mut sink = CsvSink::new(
+    let csv = CsvSink::new(
         std::io::BufWriter::with_capacity(1 << 20, file),
         spec,
         &pname,
     )?;
+    let mut sink = ReportSink {
+        csv,
+        cells: PlotCells::default(),
+    };
 
     let bar = (opts.progress && std::io::stderr().is_terminal()).then(|| {
         let b = indicatif::ProgressBar::new(total);
@@ -51,7 +58,8 @@ pub fn run_to_dir(spec: &SweepSpec, opts: &RunOptions) -> Result<(Summary, PathB
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    sink.finish()?;
+    let cells = sink.cells;
+    sink.csv.finish()?;
 
     let summary = summary::build(spec, &outcome);
     let mut pareto = sweep::csv_header(spec).join(",");
@@ -66,7 +74,15 @@ pub fn run_to_dir(spec: &SweepSpec, opts: &RunOptions) -> Result<(Summary, PathB
         &staged.path("summary.md"),
         crate::report::sweep::markdown(&summary).as_bytes(),
     )?;
-    crate::report::sweep_plots::draw_all(&staged.path(""))?;
+    let front: Vec<(f64, f64, f64)> = outcome
+        .front
+        .iter()
+        .map(|r| {
+            let v = sweep::csv_value;
+            (v(r.latency_ms), v(r.resources.dsp), v(r.resources.bram36))
+        })
+        .collect();
+    crate::report::sweep_plots::draw(&staged.path(""), &summary, &cells, &front)?;
     let dir = staged.commit()?;
     Ok((summary, dir))
 }
@@ -74,4 +90,36 @@ pub fn run_to_dir(spec: &SweepSpec, opts: &RunOptions) -> Result<(Summary, PathB
 /// The default report folder of a sweep: `reports/<name>/`.
 pub fn default_out(spec: &SweepSpec) -> PathBuf {
     Path::new("reports").join(&spec.name)
+}
+
+/// The sweep's sink for a report: the CSV stream and the plot cells.
+struct ReportSink<W: std::io::Write + Send + 'static> {
+    csv: CsvSink<W>,
+    cells: PlotCells,
+}
+
+impl<W: std::io::Write + Send + 'static> Sink for ReportSink<W> {
+    fn points(&mut self, spec: &SweepSpec, records: &[Record]) -> Result<()> {
+        self.csv.points(spec, records)?;
+        let parts: Vec<PlotCells> = records
+            .par_chunks(4096)
+            .map(|c| {
+                let mut p = PlotCells::default();
+                for r in c {
+                    p.add(
+                        r.index,
+                        r.latency_ms,
+                        r.resources.dsp,
+                        r.resources.bram36,
+                        r.feasible(),
+                    );
+                }
+                p
+            })
+            .collect();
+        for p in parts {
+            self.cells.merge(p);
+        }
+        Ok(())
+    }
 }

@@ -183,6 +183,15 @@ pub fn csv_header(spec: &SweepSpec) -> Vec<String> {
     h
 }
 
+/// The value a CSV cell holds for `v`: rounded to 6 decimals (what reading the CSV back gives).
+pub fn csv_value(v: f64) -> f64 {
+    if !v.is_finite() || (v.fract() == 0.0 && v.abs() < 1e15) {
+        v
+    } else {
+        (v * 1e6).round() / 1e6
+    }
+}
+
 /// A number as CSV text: integers as integers, others rounded to 6 decimals in their
 /// shortest form (ryu), so rows stay short and identical from run to run.
 fn num(out: &mut String, v: f64) {
@@ -191,7 +200,7 @@ fn num(out: &mut String, v: f64) {
     } else if v.fract() == 0.0 && v.abs() < 1e15 {
         out.push_str(itoa::Buffer::new().format(v as i64));
     } else {
-        let r = (v * 1e6).round() / 1e6;
+        let r = csv_value(v);
         if r.fract() == 0.0 && r.abs() < 1e15 {
             out.push_str(itoa::Buffer::new().format(r as i64));
         } else {
@@ -240,24 +249,55 @@ pub fn csv_row(spec: &SweepSpec, r: &Record, out: &mut String) {
     );
 }
 
-/// Streams rows to a CSV file, formatting chunks in parallel.
-pub struct CsvSink<W: Write> {
-    w: W,
+/// Streams rows to a CSV file: chunks are formatted in parallel, and a writer thread puts
+/// them on disk while the next chunk is evaluated.
+pub struct CsvSink<W: Write + Send + 'static> {
+    tx: Option<std::sync::mpsc::SyncSender<String>>,
+    writer: Option<std::thread::JoinHandle<std::io::Result<W>>>,
     path: String,
 }
 
-impl<W: Write> CsvSink<W> {
+impl<W: Write + Send + 'static> CsvSink<W> {
     pub fn new(mut w: W, spec: &SweepSpec, path: &str) -> Result<Self> {
         writeln!(w, "{}", csv_header(spec).join(",")).map_err(|e| Error::io(path, e))?;
+        let (tx, rx) = std::sync::mpsc::sync_channel::<String>(2);
+        let writer = std::thread::spawn(move || {
+            for chunk in rx {
+                w.write_all(chunk.as_bytes())?;
+            }
+            w.flush()?;
+            Ok(w)
+        });
         Ok(CsvSink {
-            w,
+            tx: Some(tx),
+            writer: Some(writer),
             path: path.to_string(),
         })
     }
 
+    /// Waits for the writer; returns the writer or the first write error.
     pub fn finish(mut self) -> Result<W> {
-        self.w.flush().map_err(|e| Error::io(&self.path, e))?;
-        Ok(self.w)
+        self.join()
+    }
+
+    fn join(&mut self) -> Result<W> {
+        drop(self.tx.take());
+        let h = self.writer.take().expect("joined once");
+        match h.join() {
+            Ok(r) => r.map_err(|e| Error::io(&self.path, e)),
+            Err(_) => Err(Error::Invalid(format!(
+                "{}: the CSV writer thread failed",
+                self.path
+            ))),
+        }
+    }
+}
+
+impl<W: Write + Send + 'static> Drop for CsvSink<W> {
+    fn drop(&mut self) {
+        if self.writer.is_some() {
+            let _ = self.join();
+        }
     }
 }
 
@@ -276,12 +316,15 @@ pub fn csv_rows(spec: &SweepSpec, records: &[Record]) -> String {
     parts.concat()
 }
 
-impl<W: Write> Sink for CsvSink<W> {
+impl<W: Write + Send + 'static> Sink for CsvSink<W> {
     fn points(&mut self, spec: &SweepSpec, records: &[Record]) -> Result<()> {
         let s = csv_rows(spec, records);
-        self.w
-            .write_all(s.as_bytes())
-            .map_err(|e| Error::io(&self.path, e))
+        let sent = self.tx.as_ref().is_some_and(|tx| tx.send(s).is_ok());
+        if !sent {
+            // The writer stopped: surface its error.
+            return self.join().map(|_| ());
+        }
+        Ok(())
     }
 }
 

@@ -89,6 +89,12 @@ pub struct Scatter {
     pub feasible: Vec<(f64, f64)>,
     /// Members of the sweep's (multi-objective) Pareto front.
     pub front: Vec<(f64, f64)>,
+    /// The exact 2-objective front of all feasible points (smaller x, smaller y); when empty,
+    /// it is computed from `feasible`.
+    pub front2d: Vec<(f64, f64)>,
+    /// Points behind `feasible` and `infeasible` (which may be thinned).
+    pub n_feasible: u64,
+    pub n_infeasible: u64,
     pub markers: Vec<Marker>,
     pub vlines: Vec<VLine>,
 }
@@ -288,7 +294,7 @@ where
         .map_err(draw_err)?
         .label(format!(
             "infeasible ({} points)",
-            super::table::thousands(s.infeasible.len() as f64)
+            super::table::thousands(s.n_infeasible.max(s.infeasible.len() as u64) as f64)
         ))
         .legend(move |(x, y)| Circle::new((x, y), 4, grey.filled()));
     let fea = thin(&s.feasible, &tx, &ty, cells.0, cells.1);
@@ -297,10 +303,14 @@ where
         .map_err(draw_err)?
         .label(format!(
             "feasible ({} points)",
-            super::table::thousands(s.feasible.len() as f64)
+            super::table::thousands(s.n_feasible.max(s.feasible.len() as u64) as f64)
         ))
         .legend(move |(x, y)| Circle::new((x, y), 4, blue.filled()));
-    let stair = staircase(&s.feasible);
+    let stair = staircase(if s.front2d.is_empty() {
+        &s.feasible
+    } else {
+        &s.front2d
+    });
     chart
         .draw_series(LineSeries::new(stair, orange.stroke_width(2)))
         .map_err(draw_err)?

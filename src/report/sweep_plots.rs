@@ -10,14 +10,91 @@ use plotters::style::RGBColor;
 use std::collections::HashSet;
 use std::path::Path;
 
-/// The columns of points.csv the plots need.
-#[derive(Debug, Default)]
-pub struct PlotPoints {
-    pub index: Vec<u64>,
-    pub latency_ms: Vec<f64>,
-    pub dsp: Vec<f64>,
-    pub bram36: Vec<f64>,
-    pub feasible: Vec<bool>,
+/// Resolution of the plot grid: cells of 1/400 of a decade in each coordinate.
+const CELLS_PER_DECADE: f64 = 400.0;
+
+fn cell(v: f64) -> i32 {
+    if v > 0.0 && v.is_finite() {
+        (v.log10() * CELLS_PER_DECADE).floor() as i32
+    } else {
+        i32::MIN
+    }
+}
+
+/// The plotted points of a sweep, kept as one point per cell of a fine logarithmic grid
+/// (the first point to reach a cell, in index order): bounded by the number of distinct
+/// cells, not by the sweep's size, and the same whether filled during the sweep or from
+/// `points.csv` afterwards.
+#[derive(Debug, Clone, Default)]
+pub struct PlotCells {
+    /// (x cell, y cell, feasible) → (x, y), for latency against DSP and against BRAM.
+    dsp: std::collections::HashMap<(i32, i32, bool), (u64, f64, f64)>,
+    bram: std::collections::HashMap<(i32, i32, bool), (u64, f64, f64)>,
+    /// The exact 2-objective fronts (x, latency) of the feasible points.
+    front_dsp: Vec<(f64, f64)>,
+    front_bram: Vec<(f64, f64)>,
+    pub feasible: u64,
+    pub infeasible: u64,
+}
+
+impl PlotCells {
+    /// Adds one point (`index` orders the ties: the lowest index keeps a cell).
+    /// Values are taken as the CSV stores them, so the sweep and `plot DIR` draw the same.
+    pub fn add(&mut self, index: u64, latency_ms: f64, dsp: f64, bram36: f64, feasible: bool) {
+        let v = crate::dse::sweep::csv_value;
+        let (latency_ms, dsp, bram36) = (v(latency_ms), v(dsp), v(bram36));
+        if feasible {
+            self.feasible += 1;
+        } else {
+            self.infeasible += 1;
+        }
+        if feasible {
+            front2_insert(&mut self.front_dsp, (dsp, latency_ms));
+            front2_insert(&mut self.front_bram, (bram36, latency_ms));
+        }
+        let y = cell(latency_ms);
+        for (map, x) in [(&mut self.dsp, dsp), (&mut self.bram, bram36)] {
+            let e = map
+                .entry((cell(x), y, feasible))
+                .or_insert((index, x, latency_ms));
+            if index < e.0 {
+                *e = (index, x, latency_ms);
+            }
+        }
+    }
+
+    /// Merges another accumulator (any order gives the same result).
+    pub fn merge(&mut self, o: PlotCells) {
+        for p in o.front_dsp {
+            front2_insert(&mut self.front_dsp, p);
+        }
+        for p in o.front_bram {
+            front2_insert(&mut self.front_bram, p);
+        }
+        self.feasible += o.feasible;
+        self.infeasible += o.infeasible;
+        for (mine, theirs) in [(&mut self.dsp, o.dsp), (&mut self.bram, o.bram)] {
+            for (k, v) in theirs {
+                let e = mine.entry(k).or_insert(v);
+                if v.0 < e.0 {
+                    *e = v;
+                }
+            }
+        }
+    }
+
+    /// The kept points of one plot, in index order: (x, y, feasible).
+    fn points(&self, kind: Kind) -> Vec<(f64, f64, bool)> {
+        let map = if kind == Kind::Dsp {
+            &self.dsp
+        } else {
+            &self.bram
+        };
+        let mut v: Vec<(u64, f64, f64, bool)> =
+            map.iter().map(|(k, p)| (p.0, p.1, p.2, k.2)).collect();
+        v.sort_by_key(|p| (p.0, p.3));
+        v.into_iter().map(|p| (p.1, p.2, p.3)).collect()
+    }
 }
 
 fn read_csv_columns(path: &Path, cols: &[&str]) -> Result<Vec<Vec<String>>> {
@@ -55,8 +132,17 @@ fn parse<T: std::str::FromStr>(path: &Path, col: &str, v: &str) -> Result<T> {
     })
 }
 
-/// Reads the plotted columns of points.csv (streaming; a million rows take ~30 MB).
-pub fn read_points(path: &Path) -> Result<PlotPoints> {
+/// Keeps `front` the set of points no other point beats in both coordinates (one per tie).
+fn front2_insert(front: &mut Vec<(f64, f64)>, p: (f64, f64)) {
+    if front.iter().any(|q| q.0 <= p.0 && q.1 <= p.1) {
+        return;
+    }
+    front.retain(|q| !(p.0 <= q.0 && p.1 <= q.1));
+    front.push(p);
+}
+
+/// Reads the plotted columns of points.csv into plot cells (streaming).
+pub fn read_points(path: &Path) -> Result<PlotCells> {
     let name = path.display().to_string();
     let mut rdr = csv::Reader::from_path(path).map_err(|e| Error::input(&name, e.to_string()))?;
     let headers = rdr
@@ -76,18 +162,24 @@ pub fn read_points(path: &Path) -> Result<PlotPoints> {
         col("bram36")?,
         col("feasible")?,
     );
-    let mut p = PlotPoints::default();
-    let mut rec = csv::StringRecord::new();
+    let mut p = PlotCells::default();
+    let mut rec = csv::ByteRecord::new();
     while rdr
-        .read_record(&mut rec)
+        .read_byte_record(&mut rec)
         .map_err(|e| Error::input(&name, e.to_string()))?
     {
-        let g = |i: usize| rec.get(i).unwrap_or("");
-        p.index.push(parse(path, "index", g(ci))?);
-        p.latency_ms.push(parse(path, "latency_ms", g(cl))?);
-        p.dsp.push(parse(path, "dsp", g(cd))?);
-        p.bram36.push(parse(path, "bram36", g(cb))?);
-        p.feasible.push(g(cf) == "true");
+        let g = |i: usize| {
+            rec.get(i)
+                .and_then(|b| std::str::from_utf8(b).ok())
+                .unwrap_or("")
+        };
+        p.add(
+            parse(path, "index", g(ci))?,
+            parse(path, "latency_ms", g(cl))?,
+            parse(path, "dsp", g(cd))?,
+            parse(path, "bram36", g(cb))?,
+            g(cf) == "true",
+        );
     }
     Ok(p)
 }
@@ -99,12 +191,7 @@ pub fn read_summary(dir: &Path) -> Result<Summary> {
     serde_json::from_str(&s).map_err(|e| Error::input(p.display().to_string(), e.to_string()))
 }
 
-fn scatter(s: &Summary, pts: &PlotPoints, front: &HashSet<u64>, kind: Kind) -> Scatter {
-    let xs = if kind == Kind::Dsp {
-        &pts.dsp
-    } else {
-        &pts.bram36
-    };
+fn scatter(s: &Summary, cells: &PlotCells, front: &[(f64, f64, f64)], kind: Kind) -> Scatter {
     let mut sc = Scatter {
         title: format!(
             "{}: latency vs {}",
@@ -119,17 +206,26 @@ fn scatter(s: &Summary, pts: &PlotPoints, front: &HashSet<u64>, kind: Kind) -> S
         y_label: "latency per scan (ms)".into(),
         ..Scatter::default()
     };
-    for (i, &x) in xs.iter().enumerate() {
-        let p = (x, pts.latency_ms[i]);
-        if pts.feasible[i] {
-            sc.feasible.push(p);
-            if front.contains(&pts.index[i]) {
-                sc.front.push(p);
-            }
+    for (x, y, feasible) in cells.points(kind) {
+        if feasible {
+            sc.feasible.push((x, y));
         } else {
-            sc.infeasible.push(p);
+            sc.infeasible.push((x, y));
         }
     }
+    let mut f2 = if kind == Kind::Dsp {
+        cells.front_dsp.clone()
+    } else {
+        cells.front_bram.clone()
+    };
+    f2.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    sc.front2d = f2;
+    sc.n_feasible = cells.feasible;
+    sc.n_infeasible = cells.infeasible;
+    sc.front = front
+        .iter()
+        .map(|&(lat, dsp, bram)| (if kind == Kind::Dsp { dsp } else { bram }, lat))
+        .collect();
     if let Some(p) = &s.paper {
         let rep = p.reported_resources.get(kind);
         sc.markers.push(Marker {
@@ -272,20 +368,30 @@ fn per_layer(s: &Summary) -> Bars {
     }
 }
 
-/// Draws every plot of a sweep folder into it.
+/// Draws every plot of a sweep folder into it, reading its files.
 pub fn draw_all(dir: &Path) -> Result<()> {
     let s = read_summary(dir)?;
-    let pts = read_points(&dir.join("points.csv"))?;
-    let front: HashSet<u64> = read_csv_columns(&dir.join("pareto.csv"), &["index"])?
-        .remove(0)
-        .iter()
-        .map(|v| parse(&dir.join("pareto.csv"), "index", v))
-        .collect::<Result<_>>()?;
+    let cells = read_points(&dir.join("points.csv"))?;
+    let pareto = dir.join("pareto.csv");
+    let cols = read_csv_columns(&pareto, &["latency_ms", "dsp", "bram36"])?;
+    let mut front = Vec::new();
+    for i in 0..cols[0].len() {
+        front.push((
+            parse(&pareto, "latency_ms", &cols[0][i])?,
+            parse(&pareto, "dsp", &cols[1][i])?,
+            parse(&pareto, "bram36", &cols[2][i])?,
+        ));
+    }
+    draw(dir, &s, &cells, &front)
+}
+
+/// Draws every plot from a summary, the plot cells and the front (latency, DSP, BRAM).
+pub fn draw(dir: &Path, s: &Summary, cells: &PlotCells, front: &[(f64, f64, f64)]) -> Result<()> {
     for (stem, kind) in [
         ("latency_vs_dsp", Kind::Dsp),
         ("latency_vs_bram", Kind::Bram36),
     ] {
-        let sc = scatter(&s, &pts, &front, kind);
+        let sc = scatter(s, cells, front, kind);
         render_both(
             dir,
             stem,
@@ -293,7 +399,7 @@ pub fn draw_all(dir: &Path) -> Result<()> {
             |a| draw_scatter(a, &sc),
         )?;
     }
-    let u = utilization(&s);
+    let u = utilization(s);
     render_both(
         dir,
         "utilization",
@@ -301,7 +407,7 @@ pub fn draw_all(dir: &Path) -> Result<()> {
         |a| draw_bars(a, &u),
     )?;
     if !s.per_layer.is_empty() {
-        let l = per_layer(&s);
+        let l = per_layer(s);
         render_both(dir, "per_layer", |a| draw_bars(a, &l), |a| draw_bars(a, &l))?;
     }
     Ok(())
