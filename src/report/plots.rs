@@ -595,6 +595,7 @@ mod tests {
                 label: "capacity".into(),
                 dashed: false,
             }],
+            ..Scatter::default()
         };
         render_both(
             dir.path(),

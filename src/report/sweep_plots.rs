@@ -375,11 +375,11 @@ pub fn draw_all(dir: &Path) -> Result<()> {
     let pareto = dir.join("pareto.csv");
     let cols = read_csv_columns(&pareto, &["latency_ms", "dsp", "bram36"])?;
     let mut front = Vec::new();
-    for i in 0..cols[0].len() {
+    for ((lat, dsp), bram) in cols[0].iter().zip(&cols[1]).zip(&cols[2]) {
         front.push((
-            parse(&pareto, "latency_ms", &cols[0][i])?,
-            parse(&pareto, "dsp", &cols[1][i])?,
-            parse(&pareto, "bram36", &cols[2][i])?,
+            parse(&pareto, "latency_ms", lat)?,
+            parse(&pareto, "dsp", dsp)?,
+            parse(&pareto, "bram36", bram)?,
         ));
     }
     draw(dir, &s, &cells, &front)
