@@ -8,6 +8,7 @@ mod optimize;
 mod plot;
 mod scans;
 mod segment;
+mod simulate;
 mod sweep;
 mod validate;
 
@@ -31,6 +32,8 @@ pub enum Command {
     Fit(fit::Args),
     /// The part database: capacities and clock limits per speed grade.
     Devices(devices::Args),
+    /// Cycle simulation: latency, per-layer passes and cycles, stalls by cause, DSP efficiency.
+    Simulate(simulate::Args),
     /// Evaluate every point of a sweep file; write points, Pareto front, summary and plots.
     Sweep(sweep::Args),
     /// Redraw the plots of a finished sweep from its report folder.
@@ -59,6 +62,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Estimate(a) => estimate::run(a),
         Command::Fit(a) => fit::run(a),
         Command::Devices(a) => devices::run(a),
+        Command::Simulate(a) => simulate::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Optimize(a) => optimize::run(a),

@@ -69,6 +69,7 @@ pub fn cost(t: Target, count: u32, depth: u64, width: u32, family: Family) -> Re
                 depth,
                 width,
                 storage,
+                read_latency: crate::arch::read_latency(storage),
             };
             bram::map_memory(&m, family).per_instance
         }

@@ -2,6 +2,7 @@
 //! every component in DSP48, block RAM, URAM, LUT and FF, each by its primitive.
 
 pub mod bram;
+pub mod ddr4;
 pub mod dsp;
 pub mod fit;
 pub mod logic;
@@ -47,19 +48,22 @@ pub struct Estimate {
 pub fn memory_maps(plan: &Plan, family: Family) -> Vec<MemoryMap> {
     plan.memories
         .iter()
-        .map(|m| {
-            let mapping = bram::map_memory(m, family);
-            MemoryMap {
-                role: m.role,
-                count: m.count,
-                depth: m.depth,
-                width: m.width,
-                storage: m.storage,
-                mapping,
-                total: mapping.per_instance.map(|_, v| v * m.count as f64),
-            }
-        })
+        .map(|m| memory_map(m, family))
         .collect()
+}
+
+/// One memory with its mapping.
+pub fn memory_map(m: &crate::arch::Memory, family: Family) -> MemoryMap {
+    let mapping = bram::map_memory(m, family);
+    MemoryMap {
+        role: m.role,
+        count: m.count,
+        depth: m.depth,
+        width: m.width,
+        storage: m.storage,
+        mapping,
+        total: mapping.per_instance.map(|_, v| v * m.count as f64),
+    }
 }
 
 fn memory_component_name(role: MemoryRole) -> &'static str {
@@ -70,6 +74,8 @@ fn memory_component_name(role: MemoryRole) -> &'static str {
         MemoryRole::Weights => "weight memories",
         MemoryRole::Bias => "bias memory",
         MemoryRole::PartialSum => "partial-sum memories",
+        MemoryRole::Ddr4Staging => "DDR4 staging buffers",
+        MemoryRole::Ddr4Fifo => "DDR4 clock-crossing FIFOs",
     }
 }
 
@@ -89,7 +95,7 @@ pub fn estimate(plan: &Plan, part: &Part) -> Estimate {
     let e = &plan.engine;
     let dsp = dsp::count(plan, family);
     let dsp_name = family.dsp_name();
-    let mut c: Vec<Component> = Vec::with_capacity(16);
+    let mut c: Vec<Component> = Vec::with_capacity(24);
 
     c.push(Component {
         name: "multipliers",
@@ -143,7 +149,7 @@ pub fn estimate(plan: &Plan, part: &Part) -> Estimate {
         primitive: "LUT6, FDRE",
         resources: rq.map(|_, v| v * e.requant_lanes as f64),
     });
-    for mm in memory_maps(plan, family) {
+    for mm in plan.memories.iter().map(|m| memory_map(m, family)) {
         c.push(Component {
             name: memory_component_name(mm.role),
             primitive: storage_primitive(mm.storage, family),
@@ -155,8 +161,10 @@ pub fn estimate(plan: &Plan, part: &Part) -> Estimate {
     let pad_width = plan
         .memory(MemoryRole::PaddingRam)
         .map_or(0, |m| m.width as u64);
+    // One write enable per on-chip feature map (off-chip maps are written by the DDR4 path).
     let fm_count = plan
         .memory(MemoryRole::FeatureMap)
+        .filter(|m| m.storage != crate::config::Storage::Ddr4)
         .map_or(0, |m| m.count as u64);
     c.push(Component {
         name: "padding-RAM input mux",
@@ -179,6 +187,10 @@ pub fn estimate(plan: &Plan, part: &Part) -> Estimate {
         primitive: "LUT6 + CARRY8, FDRE",
         resources: plan.fsms.iter().map(logic::fsm).sum(),
     });
+
+    if let Some(d) = &plan.dram {
+        c.extend(ddr4::components(plan, d));
+    }
 
     let total = c.iter().map(|x| x.resources).sum();
     Estimate {

@@ -6,6 +6,7 @@ use crate::util::fsio::write_atomic;
 use plotters::coord::ranged1d::AsRangedCoord;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 const W: u32 = 1100;
@@ -88,6 +89,12 @@ pub struct Scatter {
     pub feasible: Vec<(f64, f64)>,
     /// Members of the sweep's (multi-objective) Pareto front.
     pub front: Vec<(f64, f64)>,
+    /// The exact 2-objective front of all feasible points (smaller x, smaller y); when empty,
+    /// it is computed from `feasible`.
+    pub front2d: Vec<(f64, f64)>,
+    /// Points behind `feasible` and `infeasible` (which may be thinned).
+    pub n_feasible: u64,
+    pub n_infeasible: u64,
     pub markers: Vec<Marker>,
     pub vlines: Vec<VLine>,
 }
@@ -287,7 +294,7 @@ where
         .map_err(draw_err)?
         .label(format!(
             "infeasible ({} points)",
-            super::table::thousands(s.infeasible.len() as f64)
+            super::table::thousands(s.n_infeasible.max(s.infeasible.len() as u64) as f64)
         ))
         .legend(move |(x, y)| Circle::new((x, y), 4, grey.filled()));
     let fea = thin(&s.feasible, &tx, &ty, cells.0, cells.1);
@@ -296,10 +303,14 @@ where
         .map_err(draw_err)?
         .label(format!(
             "feasible ({} points)",
-            super::table::thousands(s.feasible.len() as f64)
+            super::table::thousands(s.n_feasible.max(s.feasible.len() as u64) as f64)
         ))
         .legend(move |(x, y)| Circle::new((x, y), 4, blue.filled()));
-    let stair = staircase(&s.feasible);
+    let stair = staircase(if s.front2d.is_empty() {
+        &s.feasible
+    } else {
+        &s.front2d
+    });
     chart
         .draw_series(LineSeries::new(stair, orange.stroke_width(2)))
         .map_err(draw_err)?
@@ -333,7 +344,7 @@ where
                 .draw_series(LineSeries::new(pts, color.stroke_width(1)))
                 .map_err(draw_err)?;
         }
-        let ylab = along(yr, 0.02 + 0.045 * (i % 5) as f64, log_y);
+        let ylab = along(yr, 0.02 + 0.04 * (i % 8) as f64, log_y);
         chart
             .draw_series(std::iter::once(Text::new(
                 format!(" {}", v.label),
@@ -351,16 +362,32 @@ where
         chart
             .draw_series(std::iter::once(TriangleMarker::new((m.x, m.y), 9, style)))
             .map_err(draw_err)?;
-        // Labels of nearby markers are stacked: the k-th one a line lower.
+        // Labels of nearby markers are stacked a line apart; a marker in the right part of the
+        // plot gets its label on its left so the text stays inside.
+        let frac = if log_x {
+            (m.x / xr.0).ln() / (xr.1 / xr.0).ln()
+        } else {
+            (m.x - xr.0) / (xr.1 - xr.0)
+        };
+        let right = frac > 0.55;
         let dy = 18 * i as i32;
+        let font = ("sans-serif", 14).into_font().color(&m.color);
+        let (text, dx, font) = if right {
+            (
+                format!("{}  ", m.label),
+                -4,
+                font.pos(Pos::new(HPos::Right, VPos::Top)),
+            )
+        } else {
+            (
+                format!("  {}", m.label),
+                4,
+                font.pos(Pos::new(HPos::Left, VPos::Top)),
+            )
+        };
         chart
             .draw_series(std::iter::once(
-                EmptyElement::at((m.x, m.y))
-                    + Text::new(
-                        format!("  {}", m.label),
-                        (4, dy - 8),
-                        ("sans-serif", 14).into_font().color(&m.color),
-                    ),
+                EmptyElement::at((m.x, m.y)) + Text::new(text, (dx, dy - 8), font),
             ))
             .map_err(draw_err)?;
     }
@@ -385,6 +412,8 @@ pub struct Bars {
     pub series: Vec<(String, Vec<f64>)>,
     /// A horizontal reference line (e.g. 100 %).
     pub hline: Option<(f64, String)>,
+    /// Stack the series in one bar per category instead of side by side.
+    pub stacked: bool,
 }
 
 const PALETTE: [RGBColor; 8] = [
@@ -402,15 +431,26 @@ const PALETTE: [RGBColor; 8] = [
 pub fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) -> Result<()> {
     root.fill(&WHITE).map_err(draw_err)?;
     let ncat = b.categories.len().max(1) as f64;
-    let ymax = b
-        .series
+    let tops: Vec<f64> = if b.stacked {
+        (0..b.categories.len())
+            .map(|c| {
+                b.series
+                    .iter()
+                    .map(|s| s.1.get(c).copied().filter(|v| v.is_finite()).unwrap_or(0.0))
+                    .sum()
+            })
+            .collect()
+    } else {
+        b.series.iter().flat_map(|s| s.1.iter().copied()).collect()
+    };
+    let ymax = tops
         .iter()
-        .flat_map(|s| s.1.iter().copied())
+        .copied()
         .chain(b.hline.iter().map(|h| h.0))
         .filter(|v| v.is_finite())
         .fold(0.0f64, f64::max)
         .max(1e-9)
-        * 1.18;
+        * if b.stacked { 1.4 } else { 1.18 };
     let mut chart = ChartBuilder::on(root)
         .caption(&b.title, ("sans-serif", 22).into_font())
         .margin(14)
@@ -439,17 +479,24 @@ pub fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) ->
         .axis_desc_style(("sans-serif", 16))
         .draw()
         .map_err(draw_err)?;
-    let ns = b.series.len().max(1) as f64;
+    let ns = if b.stacked {
+        1.0
+    } else {
+        b.series.len().max(1) as f64
+    };
     let width = 0.8 / ns;
+    let mut base = vec![0.0f64; b.categories.len()];
     for (si, (name, vals)) in b.series.iter().enumerate() {
         let color = PALETTE[si % PALETTE.len()];
+        let slot = if b.stacked { 0.0 } else { si as f64 };
         let rects: Vec<_> = vals
             .iter()
             .enumerate()
             .filter(|(_, v)| v.is_finite())
             .map(|(ci, v)| {
-                let x0 = ci as f64 - 0.4 + si as f64 * width;
-                Rectangle::new([(x0, 0.0), (x0 + width * 0.92, *v)], color.filled())
+                let x0 = ci as f64 - 0.4 + slot * width;
+                let y0 = if b.stacked { base[ci] } else { 0.0 };
+                Rectangle::new([(x0, y0), (x0 + width * 0.92, y0 + v)], color.filled())
             })
             .collect();
         chart
@@ -457,12 +504,29 @@ pub fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) ->
             .map_err(draw_err)?
             .label(name.clone())
             .legend(move |(x, y)| Rectangle::new([(x - 6, y - 6), (x + 6, y + 6)], color.filled()));
+        if b.stacked {
+            for (ci, v) in vals.iter().enumerate().filter(|(_, v)| v.is_finite()) {
+                base[ci] += v;
+            }
+            continue;
+        }
         for (ci, v) in vals.iter().enumerate().filter(|(_, v)| v.is_finite()) {
-            let x0 = ci as f64 - 0.4 + si as f64 * width;
+            let x0 = ci as f64 - 0.4 + slot * width;
             chart
                 .draw_series(std::iter::once(Text::new(
                     fmt_tick(*v),
                     (x0, v + ymax * 0.012),
+                    ("sans-serif", 12).into_font(),
+                )))
+                .map_err(draw_err)?;
+        }
+    }
+    if b.stacked {
+        for (ci, top) in base.iter().enumerate() {
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    fmt_tick(*top),
+                    (ci as f64 - 0.4, top + ymax * 0.012),
                     ("sans-serif", 12).into_font(),
                 )))
                 .map_err(draw_err)?;
@@ -531,6 +595,7 @@ mod tests {
                 label: "capacity".into(),
                 dashed: false,
             }],
+            ..Scatter::default()
         };
         render_both(
             dir.path(),
