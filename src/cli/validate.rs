@@ -208,9 +208,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 println!("note: {n}");
             }
             println!(
-                "hardware: {:.2} ms per scan at {} MHz (closed form), {} DSP, {} BRAM tiles",
+                "hardware: {:.2} ms per scan at {} MHz (cycle simulator, {} mode), {} DSP, {} BRAM tiles",
                 ev.timing.latency_ms,
                 ev.timing.clock_mhz,
+                ev.timing.mode.name(),
                 ev.estimate.total.dsp,
                 ev.estimate.total.bram36
             );
