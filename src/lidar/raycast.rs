@@ -262,6 +262,102 @@ fn trace(
     best
 }
 
+/// `shape` seen from `o`: the same solid in coordinates centred on `o`, so that
+/// `intersect` (rays from the origin) can test rays from `o`.
+fn shifted(shape: &Shape, o: [f64; 3]) -> Shape {
+    match *shape {
+        Shape::Box {
+            cx,
+            cy,
+            yaw,
+            half_l,
+            half_w,
+            z0,
+            z1,
+        } => Shape::Box {
+            cx: cx - o[0],
+            cy: cy - o[1],
+            yaw,
+            half_l,
+            half_w,
+            z0: z0 - o[2],
+            z1: z1 - o[2],
+        },
+        Shape::Cylinder { cx, cy, r, z0, z1 } => Shape::Cylinder {
+            cx: cx - o[0],
+            cy: cy - o[1],
+            r,
+            z0: z0 - o[2],
+            z1: z1 - o[2],
+        },
+        Shape::Sphere { cx, cy, cz, r } => Shape::Sphere {
+            cx: cx - o[0],
+            cy: cy - o[1],
+            cz: cz - o[2],
+            r,
+        },
+    }
+}
+
+/// Distance in the ground plane from (px, py) to the segment from (ax, ay) to (bx, by).
+fn dist_to_segment(px: f64, py: f64, a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 {
+        (((px - a.0) * dx + (py - a.1) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (qx, qy) = (a.0 + t * dx - px, a.1 + t * dy - py);
+    (qx * qx + qy * qy).sqrt()
+}
+
+/// How close to the target the ground may come up to the line of sight without blocking
+/// it (m): within this the sight line is grazing the target's own surface.
+const SIGHT_END_SLACK_M: f64 = 0.3;
+
+/// Whether the ground point `to` can be seen from `from`: no object crosses the straight
+/// segment between them, and the ground stays below it until `SIGHT_END_SLACK_M` before
+/// `to` (terrain, embankments and crests hide what lies behind them).
+pub fn line_of_sight(scene: &Scene, from: [f64; 3], to: [f64; 3]) -> bool {
+    let v = [to[0] - from[0], to[1] - from[1], to[2] - from[2]];
+    let len = dot(v, v).sqrt();
+    if len <= SIGHT_END_SLACK_M {
+        return true;
+    }
+    let d = [v[0] / len, v[1] / len, v[2] / len];
+    let (a, b) = ((from[0], from[1]), (to[0], to[1]));
+    for o in &scene.objects {
+        let (cx, cy, r) = o.shape.footprint();
+        if dist_to_segment(cx, cy, a, b) > r {
+            continue;
+        }
+        if let Some((t, _)) = intersect(&shifted(&o.shape, from), d) {
+            if t < len - 1e-6 {
+                return false;
+            }
+        }
+    }
+    // The ground: conservative steps as in `march_ground` (the gap between the sight
+    // line and the ground cannot close faster than `MAX_GROUND_SLOPE` allows).
+    let horiz = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    let f = |t: f64| from[2] + t * d[2] - scene.ground(from[0] + t * d[0], from[1] + t * d[1]).0;
+    let rate = MAX_GROUND_SLOPE * horiz - d[2];
+    let end = len - SIGHT_END_SLACK_M;
+    let mut t = 0.0;
+    loop {
+        let ft = f(t);
+        if ft <= 0.0 {
+            return false;
+        }
+        if t >= end {
+            return true;
+        }
+        let step = if rate > 1e-6 { ft / rate } else { 4.0 };
+        t = (t + step.clamp(0.02, 4.0)).min(end);
+    }
+}
+
 /// Simulates one revolution of `sensor` in `scene`; `seed` drives calibration spread,
 /// noise and dropouts (the same seed gives the same scan, whatever the thread count).
 pub fn scan(scene: &Scene, sensor: &Sensor, seed: u64) -> LabeledScan {

@@ -9,6 +9,7 @@
 use crate::lidar::bev::{self, BevMask};
 use crate::lidar::labels::Label;
 use crate::lidar::rng::{mix64, Rng};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -405,18 +406,58 @@ impl Scene {
         z
     }
 
-    /// The exact BEV road ground truth: every KITTI BEV cell whose centre is on the road
-    /// surface; valid inside KITTI's camera field of view (`camera_half_fov_deg`).
+    /// The BEV road ground truth as KITTI builds it: KITTI's road annotations are drawn in
+    /// camera 2's image and warped to the ground plane (Fritsch, Kuehnl, Geiger 2013), so a
+    /// BEV cell is road only where that camera SEES road. Here: a cell is road when its
+    /// centre is on the road surface and the line of sight from `KITTI_CAMERA2_M` to that
+    /// ground point is free (road behind a car, a building at a corner or a crest is
+    /// non-road, as the car or building pixels are in KITTI's annotation). Valid (evaluated)
+    /// inside the camera's field of view (`camera_half_fov_deg`, from the camera's position).
     pub fn bev_ground_truth(&self) -> BevMask {
-        let mut m = BevMask::from_fn(|x, y| self.is_road(x, y));
+        let mut m = self.bev_road_surface();
+        let cam = KITTI_CAMERA2_M;
         let half = camera_half_fov_deg();
-        for ((r, c), v) in m.valid.indexed_iter_mut() {
-            let (x, y) = bev::centre(r, c);
-            *v = y.atan2(x).to_degrees().abs() <= half;
+        let rows: Vec<(Vec<bool>, Vec<bool>)> = (0..bev::ROWS)
+            .into_par_iter()
+            .map(|r| {
+                (0..bev::COLS)
+                    .map(|c| {
+                        let (x, y) = bev::centre(r, c);
+                        let valid = (y - cam[1]).atan2(x - cam[0]).to_degrees().abs() <= half;
+                        let road = m.road[[r, c]]
+                            && crate::lidar::raycast::line_of_sight(
+                                self,
+                                cam,
+                                [x, y, self.ground(x, y).0],
+                            );
+                        (road, valid)
+                    })
+                    .unzip()
+            })
+            .collect();
+        for (r, (road, valid)) in rows.into_iter().enumerate() {
+            for c in 0..bev::COLS {
+                m.road[[r, c]] = road[c];
+                m.valid[[r, c]] = valid[c];
+            }
         }
         m
     }
+
+    /// Every BEV cell whose centre is on the road surface, seen or not (everything valid):
+    /// the full road polygon, for comparison with the camera's view.
+    pub fn bev_road_surface(&self) -> BevMask {
+        BevMask::from_fn(|x, y| self.is_road(x, y))
+    }
 }
+
+/// Where KITTI's camera 2 (the left colour camera, whose image the road benchmark
+/// annotates) sits in the Velodyne frame (m): the cameras are 0.27 m ahead of the
+/// Velodyne and 1.65 m above the ground against its 1.73 m (Geiger et al., "Vision meets
+/// Robotics", 2013, Fig. 3), camera 2 is 0.06 m left of camera 0 (P2's baseline,
+/// 45.76 px / 707.05 px); the two calibrations in ../shared/data/kitti put camera 0 at
+/// x 0.27–0.33 m, y −0.00…−0.02 m, z −0.06…−0.08 m.
+pub const KITTI_CAMERA2_M: [f64; 3] = [0.27, 0.06, -0.08];
 
 /// Generates the scene of `seed`.
 pub fn generate_scene(seed: u64, p: &SceneParams) -> Scene {
@@ -872,6 +913,8 @@ mod tests {
             edge_lines: false,
         };
         s.roll_rad = 0.0;
+        // Seed 3's objects stood along its own road; none here, so all the road is seen.
+        s.objects.clear();
         s.sides[0] = Side {
             curb_width_m: 0.2,
             curb_height_m: 0.15,
@@ -894,5 +937,68 @@ mod tests {
         let (r, _) = bev::cell_of(20.0, 0.0).unwrap();
         assert_eq!(gt.road.row(r).iter().filter(|&&v| v).count(), 140);
         assert!(!gt.valid[[799, 0]] && gt.valid[[0, 200]]);
+    }
+
+    /// A flat straight 7 m road ahead with nothing on it.
+    fn flat_scene() -> Scene {
+        let mut s = generate_scene(3, &SceneParams::default());
+        s.road = Road {
+            p0: (0.0, 0.0),
+            heading_rad: 0.0,
+            curvature_per_m: 0.0,
+            lanes: 2,
+            lane_width_m: 3.5,
+            width_m: 7.0,
+            crown: 0.0,
+            grade: 0.0,
+            vertical_curvature: 0.0,
+            edge_lines: false,
+        };
+        s.roll_rad = 0.0;
+        s.objects.clear();
+        s
+    }
+
+    #[test]
+    fn ground_truth_is_the_road_the_camera_sees() {
+        let mut s = flat_scene();
+        let open = s.bev_ground_truth();
+        assert_eq!(open.road, s.bev_road_surface().road);
+        // A car (1.5 m tall) 20 m ahead in the camera's lane hides the road behind it.
+        s.objects.push(Object {
+            kind: "car".into(),
+            shape: Shape::Box {
+                cx: 20.0,
+                cy: 0.0,
+                yaw: 0.0,
+                half_l: 2.2,
+                half_w: 0.9,
+                z0: -1.58,
+                z1: -0.23,
+            },
+            material: Material::CarBody,
+            reflectance: 0.3,
+        });
+        let gt = s.bev_ground_truth();
+        let at = |m: &BevMask, x: f64, y: f64| {
+            let (r, c) = bev::cell_of(x, y).unwrap();
+            m.road[[r, c]]
+        };
+        // Before the car: road. Under the car and in its shadow: not road, but still valid.
+        assert!(at(&gt, 15.0, 0.0) && at(&gt, 30.0, 3.0));
+        assert!(!at(&gt, 20.0, 0.0) && !at(&gt, 30.0, 0.0) && !at(&gt, 45.0, 0.2));
+        let (r, c) = bev::cell_of(30.0, 0.0).unwrap();
+        assert!(gt.valid[[r, c]]);
+        // The shadow's far part: the camera 1.65 m up sees over the 1.5 m-high roof (its
+        // near edge 17.5 m away) down to the road only beyond 1.65 / 0.15 × 17.5 m ≈ 190 m.
+        assert!(!at(&gt, 40.0, 0.0));
+        // A crest: the road falling away beyond 25 m is hidden behind the top.
+        let mut c = flat_scene();
+        c.road.grade = 0.04;
+        c.road.vertical_curvature = -0.004;
+        let crest = c.bev_ground_truth();
+        // Height along the road: 0.04 s − 0.002 s², the top at 10 m; from 1.65 m above the
+        // start the sight line to 40 m (3.33 m below the sensor) passes under the ground at 25 m.
+        assert!(at(&crest, 8.0, 0.0) && !at(&crest, 40.0, 0.0));
     }
 }
