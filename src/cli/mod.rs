@@ -10,6 +10,7 @@ mod scans;
 mod segment;
 mod simulate;
 mod sweep;
+mod train;
 mod validate;
 
 use crate::error::Result;
@@ -46,6 +47,8 @@ pub enum Command {
     Validate(validate::Args),
     /// The road in one scan from the bit-accurate datapath, as BEV and range-image PNGs.
     Segment(segment::Args),
+    /// Train a design point's network on labelled scans (checkpoints, --resume).
+    Train(train::Args),
 }
 
 /// Output format of a report printed to stdout.
@@ -69,6 +72,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Scans(a) => scans::run(a),
         Command::Validate(a) => validate::run(a),
         Command::Segment(a) => segment::run(a),
+        Command::Train(a) => train::run(a),
     }
 }
 

@@ -12,6 +12,7 @@
 
 pub mod conv;
 mod float;
+pub mod train;
 mod weights;
 
 pub use float::{forward, Forward};

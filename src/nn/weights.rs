@@ -20,6 +20,9 @@ pub enum Provenance {
     Untrained { seed: u64 },
     /// Loaded from a file.
     File(PathBuf),
+    /// The weights shipped with the tool for a design's network (built into the binary),
+    /// named by their file in the repository.
+    Shipped(String),
 }
 
 /// One layer's parameters in the PyTorch layout.
@@ -97,7 +100,10 @@ impl Weights {
 
     /// Whether the weights were trained (loaded from a file that is not a saved initialization).
     pub fn is_trained(&self) -> bool {
-        matches!(self.provenance, Provenance::File(_))
+        matches!(
+            self.provenance,
+            Provenance::File(_) | Provenance::Shipped(_)
+        )
     }
 
     /// A short label for reports, "untrained" when the weights never saw data.
@@ -105,6 +111,9 @@ impl Weights {
         match &self.provenance {
             Provenance::Untrained { seed } => format!("untrained (He-initialized, seed {seed})"),
             Provenance::File(p) => format!("weights from {}", p.display()),
+            Provenance::Shipped(name) => {
+                format!("shipped trained weights {name} (built in; --weights to use others)")
+            }
         }
     }
 
@@ -112,8 +121,21 @@ impl Weights {
     /// their shapes; float64 arrays are accepted and converted. `norm_mean` / `norm_std`,
     /// when present, give the input normalization.
     pub fn load(path: &Path, net: &Network) -> Result<Weights> {
-        let file = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Self::from_npz_bytes(bytes, &path.display().to_string(), net, || {
+            Provenance::File(path.to_path_buf())
+        })
+    }
+
+    /// `load` from the bytes of an `.npz` (`file` names it in errors); `provenance` is
+    /// used unless the file carries the untrained marker.
+    pub fn from_npz_bytes(
+        bytes: Vec<u8>,
+        file: &str,
+        net: &Network,
+        provenance: impl FnOnce() -> Provenance,
+    ) -> Result<Weights> {
+        let file = file.to_string();
         let mut npz = NpzReader::new(Cursor::new(bytes))
             .map_err(|e| Error::input(&file, format!("not a NumPy .npz archive ({e})")))?;
         let names = npz
@@ -161,7 +183,7 @@ impl Weights {
                 .unwrap_or(0);
             Provenance::Untrained { seed }
         } else {
-            Provenance::File(path.to_path_buf())
+            provenance()
         };
         let normalization = if names.iter().any(|n| n == normalize::NPZ_MEAN)
             || names.iter().any(|n| n == normalize::NPZ_STD)
