@@ -17,10 +17,13 @@ pub struct Args {
     /// The design point (TOML); default: the paper's (configs/paper_xcku115.toml, built in).
     #[arg(long)]
     design: Option<PathBuf>,
-    /// Weights (.npz); default: untrained He-initialized weights.
+    /// Weights (.npz); default: the shipped trained weights for the paper's network
+    /// (configs/weights/paper_xcku115.npz, built in) when the design's network has their
+    /// shapes, else untrained He-initialized weights.
     #[arg(long)]
     weights: Option<PathBuf>,
-    /// Seed of the He initialization when no --weights is given.
+    /// Seed of the He initialization when no --weights is given and the shipped weights do
+    /// not fit the design's network.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Fixed-point formats (JSON from `validate --save-quant`) instead of calibrating.

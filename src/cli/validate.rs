@@ -20,11 +20,13 @@ pub struct Args {
     /// folder of KITTI .bin scans (NAME_gt.png beside a scan is its ground truth).
     #[arg(long, default_value = "synthetic:4")]
     scans: String,
-    /// Weights (.npz, PyTorch names conv{i}.weight / conv{i}.bias); default: untrained
-    /// He-initialized weights.
+    /// Weights (.npz, PyTorch names conv{i}.weight / conv{i}.bias); default: the shipped
+    /// trained weights for the paper's network (configs/weights/paper_xcku115.npz, built
+    /// in) when the design's network has their shapes, else untrained He-initialized weights.
     #[arg(long)]
     weights: Option<PathBuf>,
-    /// Seed of the He initialization when no --weights is given.
+    /// Seed of the He initialization when no --weights is given and the shipped weights do
+    /// not fit the design's network.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Fixed-point formats to use (a JSON file from --save-quant) instead of calibrating.
@@ -44,7 +46,8 @@ pub struct Args {
     format: Format,
 }
 
-/// Loads the weights of `--weights`, or He-initializes them.
+/// Loads the weights of `--weights`; without it, the shipped trained weights where they
+/// fit the design's network, else He-initialized ones (`validate::default_weights`).
 pub(crate) fn weights(
     path: Option<&PathBuf>,
     net: &crate::nn::Network,
@@ -52,7 +55,7 @@ pub(crate) fn weights(
 ) -> Result<crate::nn::Weights> {
     match path {
         Some(p) => crate::nn::Weights::load(p, net),
-        None => Ok(crate::nn::Weights::he(net, seed)),
+        None => Ok(v::default_weights(net, seed)),
     }
 }
 

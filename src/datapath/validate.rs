@@ -125,6 +125,37 @@ pub fn read_scan(path: &Path) -> Result<Scan> {
     })
 }
 
+/// The weights shipped for the paper's network, trained by `roadseg-dse train` on synthetic
+/// scans (the command and seed that reproduce them: `configs/weights/paper_xcku115.txt`),
+/// built into the binary.
+const SHIPPED_PAPER: &[u8] = include_bytes!("../../configs/weights/paper_xcku115.npz");
+
+/// Where the shipped weights live in the repository.
+pub const SHIPPED_PAPER_NAME: &str = "configs/weights/paper_xcku115.npz";
+
+/// The input window the shipped weights were trained on (rows, columns).
+pub const SHIPPED_PAPER_WINDOW: (usize, usize) = (64, 256);
+
+/// The shipped weights when `net` is the network they were trained for: the same layer
+/// shapes (11 layers of 5 × 5, 16 → 64 → … → 2) on the same 64 × 256 window; any
+/// arithmetic widths, accelerator or part. `None` for any other network.
+pub fn shipped_weights(net: &Network) -> Option<Weights> {
+    if (net.rows, net.cols) != SHIPPED_PAPER_WINDOW {
+        return None;
+    }
+    Weights::from_npz_bytes(SHIPPED_PAPER.to_vec(), SHIPPED_PAPER_NAME, net, || {
+        nn::Provenance::Shipped(SHIPPED_PAPER_NAME.to_string())
+    })
+    .ok()
+}
+
+/// The weights `validate` and `segment` use without `--weights`: the shipped trained ones
+/// where they fit the design's network (`shipped_weights`), else He-initialized from
+/// `seed` (labelled untrained).
+pub fn default_weights(net: &Network, seed: u64) -> Weights {
+    shipped_weights(net).unwrap_or_else(|| Weights::he(net, seed))
+}
+
 /// A design point's network with its weights, input normalization and fixed-point formats:
 /// everything needed to run a scan through the float reference and the datapath.
 pub struct Model<'a> {
