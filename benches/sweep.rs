@@ -17,7 +17,7 @@ const SPEC: &str = "name = \"bench\"\nbase = \"paper_xcku115.toml\"\n[axes]\n\
 
 fn sweep_once(spec: &SweepSpec) -> u64 {
     let mut sink = CsvSink::new(std::io::sink(), spec, "null").expect("sink");
-    run(spec, u64::MAX, &mut sink, &|_| {})
+    run(spec, u64::MAX, &mut sink, &|_| {}, None)
         .expect("sweep runs")
         .evaluated
 }

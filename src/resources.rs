@@ -48,10 +48,15 @@ impl Kind {
 /// Amounts of each resource. `bram36` counts Block RAM tiles as Vivado does (a RAMB18 is 0.5).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Resources {
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
     pub lut: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
     pub ff: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
     pub dsp: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
     pub bram36: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
     pub uram: f64,
 }
 

@@ -201,3 +201,78 @@ fn shipped_sweeps_run() {
         );
     }
 }
+
+#[test]
+fn accuracy_objective_validates_each_arithmetic_once() {
+    let dir = tempfile::tempdir().unwrap();
+    // A small network so the validation is quick.
+    let base = std::fs::read_to_string(root().join("configs/paper_xcku115.toml"))
+        .unwrap()
+        .replace("layers = 11", "layers = 3")
+        .replace("kernel = 5", "kernel = 3")
+        .replace("filters = 64", "filters = 8");
+    let bp = dir.path().join("small.toml");
+    std::fs::write(&bp, base).unwrap();
+    let f = dir.path().join("acc.toml");
+    std::fs::write(
+        &f,
+        format!(
+            "name = \"acc\"\nbase = {:?}\n[axes]\ndata_bits = [6, 16]\nweight_bits = [8, 16]\n\
+             conv_units = [8, 16]\n[constraints]\nmin_agreement = 0.5\n[objectives]\nminimize = [\"dsp\"]\n\
+             maximize = [\"agreement\"]\n[validate]\npicks = 2\nscans = \"synthetic:2:7000\"\ncalib = \"synthetic:2:7100\"\n",
+            bp.display().to_string()
+        ),
+    )
+    .unwrap();
+    let out_dir = dir.path().join("rep");
+    let out = run(&[
+        "sweep",
+        f.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    // conv_units does not change the arithmetic of a 48-bit accumulator: 4 validations of the
+    // sweep's network, not 8 (plus the paper's design, validated for the comparison).
+    let acc: Vec<&serde_json::Value> = s["accuracy"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["layers"] == 3)
+        .collect();
+    assert_eq!(acc.len(), 4, "{acc:?}");
+    assert!(s["paper"]["model"]["agreement"].as_f64().unwrap() > 0.99);
+    let agree = |d: u64, w: u64| {
+        acc.iter()
+            .find(|e| e["data_bits"] == d && e["weight_bits"] == w)
+            .unwrap()["accuracy"]["agreement"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(
+        agree(16, 16) > agree(6, 8),
+        "wider words agree better with float"
+    );
+    assert!(agree(16, 16) > 0.99);
+    assert_eq!(s["validation"].as_array().unwrap().len(), 2);
+    // Every row carries its arithmetic's agreement; the accuracy plot is drawn.
+    let pts = std::fs::read_to_string(out_dir.join("points.csv")).unwrap();
+    let header: Vec<&str> = pts.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|c| *c == "agreement").unwrap();
+    for l in pts.lines().skip(1) {
+        let v: f64 = l.split(',').nth(col).unwrap().parse().unwrap();
+        assert!((0.0..=1.0).contains(&v));
+    }
+    assert!(out_dir.join("accuracy_vs_bits.png").is_file());
+    let md = std::fs::read_to_string(out_dir.join("summary.md")).unwrap();
+    assert!(md.contains("Accuracy (bit-accurate datapath)") && md.contains("untrained"));
+    // The redraw reads the summary back (NaN fields included).
+    assert!(run(&["plot", out_dir.to_str().unwrap()]).status.success());
+}

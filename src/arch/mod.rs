@@ -389,6 +389,26 @@ impl Plan {
         self.memories.iter().find(|m| m.role == role)
     }
 
+    /// Whether no adder-tree stage and no accumulator can overflow whatever the data: every
+    /// sum of one output (≤ K²·C_in products of at most 2^(d+w−2) each, plus a bias below
+    /// 2^(d+w−1)) fits the accumulator, and no tree stage is capped below its natural width.
+    pub fn sums_cannot_overflow(&self) -> bool {
+        let a = &self.arith;
+        let k2 = (self.geometry.kernel as u128).pow(2);
+        let cin = self.layers.iter().map(|l| l.in_channels).max().unwrap_or(1) as u128;
+        let worst = (1u128 << (a.data_bits + a.weight_bits - 2)) * (k2 * cin + 2);
+        self.engine.unit_tree.is_exact()
+            && self.engine.cross_tree.is_exact()
+            && worst < (1u128 << (a.accumulator_bits - 1))
+    }
+
+    /// Whether the datapath's results can depend on how input channels are grouped into
+    /// passes (conv_units): only when a saturating sum can overflow. With wrap-around every
+    /// capped stage wraps at the accumulator width, one modulus, so the order is free.
+    pub fn numerics_depend_on_grouping(&self) -> bool {
+        self.arith.overflow == Overflow::Saturate && !self.sums_cannot_overflow()
+    }
+
     /// Largest input-channel group count of any layer (> 1 means partial sums).
     pub fn max_in_groups(&self) -> u32 {
         self.layers.iter().map(|l| l.in_groups).max().unwrap_or(1)
@@ -512,6 +532,20 @@ mod tests {
         assert_eq!(ps.width, 48);
         let pr = p.memory(MemoryRole::PaddingRam).unwrap();
         assert_eq!(pr.depth, 4 * 68 * 260);
+    }
+
+    #[test]
+    fn paper_sums_cannot_overflow_but_narrow_accumulators_can() {
+        let p = paper();
+        assert!(p.sums_cannot_overflow());
+        assert!(!p.numerics_depend_on_grouping());
+        let mut dp = DesignPoint::paper();
+        dp.accelerator.accumulator_bits = 36;
+        let q = Plan::new(&dp);
+        assert!(!q.sums_cannot_overflow());
+        assert!(q.numerics_depend_on_grouping());
+        dp.accelerator.overflow = Overflow::Wrap;
+        assert!(!Plan::new(&dp).numerics_depend_on_grouping());
     }
 
     #[test]

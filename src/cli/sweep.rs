@@ -21,14 +21,40 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Validate the K best Pareto points with the bit-accurate datapath (agreement with the
+    /// float reference, and BEV MaxF/AP) and add them to the report.
+    #[arg(long, value_name = "K")]
+    validate: Option<usize>,
+    /// Validation scans: synthetic:N[:SEED] or a folder of KITTI scans (default: the sweep
+    /// file's [validate] scans, else synthetic:4:5000).
+    #[arg(long)]
+    scans: Option<String>,
+    /// Weights (.npz) for the validation (default: the sweep file's, else the shipped ones).
+    #[arg(long)]
+    weights: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let spec = SweepSpec::load(&a.file)?;
+    let accuracy = if a.scans.is_some() || a.weights.is_some() {
+        let mut o = crate::dse::accuracy::options(&spec)?;
+        if let Some(s) = &a.scans {
+            o.scans = crate::datapath::validate::ScanSource::parse(s, 5000)
+                .map_err(|m| crate::error::Error::Invalid(format!("--scans {m}")))?;
+        }
+        if let Some(w) = &a.weights {
+            o.weights = Some(w.clone());
+        }
+        Some(o)
+    } else {
+        None
+    };
     let opts = RunOptions {
         out: a.out.clone().unwrap_or_else(|| default_out(&spec)),
         max_points: a.max_points,
         progress: !a.quiet,
+        validate: a.validate,
+        accuracy,
     };
     let (s, dir) = run_to_dir(&spec, &opts)?;
     println!(
@@ -77,6 +103,37 @@ pub fn run(a: Args) -> Result<ExitCode> {
             }
         );
     }
+    if !s.accuracy.is_empty() {
+        println!(
+            "  validated {} arithmetic(s) on {}",
+            s.accuracy.len(),
+            s.accuracy_source
+        );
+    }
+    for p in &s.validation {
+        let a = &p.accuracy;
+        println!(
+            "  pick #{}: agreement {:.3} %, max |Δp| {:.2e}, MaxF float {} / fixed {}{}",
+            p.point.index.unwrap_or(0),
+            100.0 * a.agreement,
+            a.max_abs_error,
+            fmt_frac(a.max_f_float),
+            fmt_frac(a.max_f_fixed),
+            if a.trained {
+                ""
+            } else {
+                " (untrained weights: MaxF means nothing)"
+            }
+        );
+    }
     println!("report: {}", dir.display());
     Ok(ExitCode::SUCCESS)
+}
+
+fn fmt_frac(v: f64) -> String {
+    if v.is_finite() {
+        format!("{:.2} %", 100.0 * v)
+    } else {
+        "n/a".into()
+    }
 }

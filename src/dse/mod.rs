@@ -1,6 +1,7 @@
 //! Design-space exploration: sweep files, their expansion, parallel evaluation, Pareto
 //! fronts, and the ILP optimizer.
 
+pub mod accuracy;
 pub mod optimize;
 pub mod params;
 pub mod pareto;

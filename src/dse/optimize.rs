@@ -48,6 +48,9 @@ struct Opt {
     cycles: f64,
     fps: f64,
     clock: f64,
+    /// Accuracy of the option's arithmetic (NaN unless the sweep validates).
+    max_f: f64,
+    agreement: f64,
     /// Resources per family (in `families` order).
     res: Vec<Resources>,
 }
@@ -63,6 +66,8 @@ impl Opt {
             Metric::Dsp => self.res[f].dsp,
             Metric::Bram36 => self.res[f].bram36,
             Metric::Uram => self.res[f].uram,
+            Metric::MaxF => self.max_f,
+            Metric::Agreement => self.agreement,
         }
     }
 
@@ -220,6 +225,13 @@ impl<'a> Problem<'a> {
             })
             .collect();
         let mut opts = Vec::new();
+        let mut acc = if spec.needs_accuracy() || objective.metric.is_accuracy() {
+            Some(super::accuracy::Cache::new(super::accuracy::options(
+                spec,
+            )?)?)
+        } else {
+            None
+        };
         if let Some(first) = sites.first() {
             let c = &spec.constraints;
             for e in 0..n_opts {
@@ -238,6 +250,17 @@ impl<'a> Problem<'a> {
                 {
                     continue;
                 }
+                let (mut max_f, mut agreement) = (f64::NAN, f64::NAN);
+                if let Some(cache) = acc.as_mut() {
+                    let a = cache.get(&dp)?;
+                    (max_f, agreement) = (a.max_f_fixed, a.agreement);
+                    // Accuracy constraints do not depend on the part either.
+                    if c.min_max_f.is_some_and(|m| !(max_f >= m))
+                        || c.min_agreement.is_some_and(|m| agreement < m)
+                    {
+                        continue;
+                    }
+                }
                 let res = reps.iter().map(|p| estimate(&plan, p).total).collect();
                 opts.push(Opt {
                     digits,
@@ -245,6 +268,8 @@ impl<'a> Problem<'a> {
                     cycles: t.cycles as f64,
                     fps: t.fps,
                     clock: plan.clock_mhz,
+                    max_f,
+                    agreement,
                     res,
                 });
             }
@@ -314,7 +339,10 @@ impl<'a> Problem<'a> {
             .collect();
         let o = self.objective;
         let sign = if o.maximize { -1.0 } else { 1.0 };
-        let part_dependent = !matches!(o.metric, Metric::LatencyMs | Metric::Fps | Metric::Cycles);
+        let part_dependent = !matches!(
+            o.metric,
+            Metric::LatencyMs | Metric::Fps | Metric::Cycles | Metric::MaxF | Metric::Agreement
+        );
         let mut objective = Expression::from(0.0);
         let mut n_vars = y.len() + x.len();
         if !part_dependent || self.families.len() == 1 {

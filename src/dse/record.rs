@@ -14,6 +14,8 @@ pub mod flag {
     pub const CLOCK: u16 = 1 << 5;
     pub const LATENCY: u16 = 1 << 6;
     pub const FPS: u16 = 1 << 7;
+    pub const MAX_F: u16 = 1 << 8;
+    pub const AGREEMENT: u16 = 1 << 9;
 }
 
 /// The figures of one design point.
@@ -31,8 +33,12 @@ pub struct Record {
     pub dsp_efficiency: f64,
     /// Within every resource budget and the clock limits of the part.
     pub fits: bool,
-    /// Within the sweep's latency and throughput constraints.
+    /// Within the sweep's latency, throughput and accuracy constraints.
     pub meets_constraints: bool,
+    /// BEV MaxF of the fixed-point datapath, and its class agreement with the float
+    /// reference (NaN when the sweep does not validate).
+    pub max_f: f64,
+    pub agreement: f64,
     /// Bits of `flag` and `1 << Kind as usize` for each violated limit.
     pub violations: u16,
 }
@@ -52,6 +58,8 @@ impl Record {
             Metric::Dsp => self.resources.dsp,
             Metric::Bram36 => self.resources.bram36,
             Metric::Uram => self.resources.uram,
+            Metric::MaxF => self.max_f,
+            Metric::Agreement => self.agreement,
         }
     }
 
@@ -77,6 +85,8 @@ impl Record {
             (flag::CLOCK, "clock_mhz"),
             (flag::LATENCY, "max_latency_ms"),
             (flag::FPS, "min_fps"),
+            (flag::MAX_F, "min_max_f"),
+            (flag::AGREEMENT, "min_agreement"),
         ] {
             if self.violations & bit != 0 {
                 v.push(name);
@@ -142,6 +152,25 @@ pub fn evaluate_point(dp: &DesignPoint, index: u64, c: &Constraints) -> Record {
         dsp_efficiency: t.dsp_efficiency,
         fits: fit.fits,
         meets_constraints: violations & (flag::LATENCY | flag::FPS) == 0,
+        max_f: f64::NAN,
+        agreement: f64::NAN,
         violations,
+    }
+}
+
+impl Record {
+    /// Adds the accuracy of the point's arithmetic and checks the accuracy constraints.
+    pub fn set_accuracy(&mut self, a: &super::accuracy::Accuracy, c: &Constraints) {
+        self.max_f = a.max_f_fixed;
+        self.agreement = a.agreement;
+        // A MaxF that could not be measured (no ground truth) fails a MaxF constraint.
+        if c.min_max_f.is_some_and(|m| !(a.max_f_fixed >= m)) {
+            self.violations |= flag::MAX_F;
+        }
+        if c.min_agreement.is_some_and(|m| a.agreement < m) {
+            self.violations |= flag::AGREEMENT;
+        }
+        self.meets_constraints =
+            self.violations & (flag::LATENCY | flag::FPS | flag::MAX_F | flag::AGREEMENT) == 0;
     }
 }

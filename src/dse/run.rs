@@ -19,6 +19,11 @@ pub struct RunOptions {
     pub max_points: u64,
     /// Draw a progress bar on stderr (only when it is a terminal).
     pub progress: bool,
+    /// Validate this many of the best Pareto points with the bit-accurate datapath
+    /// (`None`: the sweep file's `[validate] picks`).
+    pub validate: Option<usize>,
+    /// Validation options, when given on the command line instead of the sweep file.
+    pub accuracy: Option<super::accuracy::Options>,
 }
 
 /// Runs `spec` and writes its report folder; returns the summary and the folder.
@@ -54,14 +59,24 @@ pub fn run_to_dir(spec: &SweepSpec, opts: &RunOptions) -> Result<(Summary, PathB
             b.set_position(done);
         }
     };
-    let outcome = sweep::run(spec, opts.max_points, &mut sink, &progress)?;
+    let picks = opts.validate.unwrap_or(spec.validate.picks);
+    let mut cache = if spec.needs_accuracy() || picks > 0 {
+        let o = match &opts.accuracy {
+            Some(o) => o.clone(),
+            None => super::accuracy::options(spec)?,
+        };
+        Some(super::accuracy::Cache::new(o)?)
+    } else {
+        None
+    };
+    let outcome = sweep::run(spec, opts.max_points, &mut sink, &progress, cache.as_mut())?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
     let cells = sink.cells;
     sink.csv.finish()?;
 
-    let summary = summary::build(spec, &outcome);
+    let summary = summary::build(spec, &outcome, cache.as_mut(), picks)?;
     let mut pareto = sweep::csv_header(spec).join(",");
     pareto.push('\n');
     pareto.push_str(&sweep::csv_rows(spec, &outcome.front));

@@ -47,9 +47,11 @@ struct RawValidate {
     /// Pareto points to validate with the bit-accurate datapath (like `--validate K`).
     #[serde(default)]
     picks: usize,
-    /// Scans to validate on: "synthetic:N" or a folder of KITTI scans.
+    /// Scans to validate on: "synthetic:N[:SEED]" or a folder of KITTI scans.
     scans: Option<String>,
-    /// Weights (.npz) for the validation.
+    /// Calibration scans for the fixed-point formats, same forms.
+    calib: Option<String>,
+    /// Weights (.npz) for the validation, relative to the sweep file.
     weights: Option<String>,
 }
 
@@ -61,6 +63,10 @@ pub struct Constraints {
     pub max_latency_ms: Option<f64>,
     /// Smallest throughput, scans per second.
     pub min_fps: Option<f64>,
+    /// Smallest BEV MaxF of the fixed-point datapath (a fraction; needs the validation).
+    pub min_max_f: Option<f64>,
+    /// Smallest fixed/float class agreement (a fraction; needs the validation).
+    pub min_agreement: Option<f64>,
 }
 
 /// A figure of merit of a design point.
@@ -74,10 +80,14 @@ pub enum Metric {
     Dsp,
     Bram36,
     Uram,
+    /// BEV MaxF of the bit-accurate datapath on the validation scans.
+    MaxF,
+    /// Fraction of cells whose fixed-point class equals the float reference's.
+    Agreement,
 }
 
 impl Metric {
-    pub const ALL: [Metric; 8] = [
+    pub const ALL: [Metric; 10] = [
         Metric::LatencyMs,
         Metric::Fps,
         Metric::Cycles,
@@ -86,7 +96,14 @@ impl Metric {
         Metric::Dsp,
         Metric::Bram36,
         Metric::Uram,
+        Metric::MaxF,
+        Metric::Agreement,
     ];
+
+    /// Whether the metric needs the bit-accurate validation.
+    pub fn is_accuracy(self) -> bool {
+        matches!(self, Metric::MaxF | Metric::Agreement)
+    }
 
     pub fn key(self) -> &'static str {
         match self {
@@ -98,6 +115,8 @@ impl Metric {
             Metric::Dsp => "dsp",
             Metric::Bram36 => "bram36",
             Metric::Uram => "uram",
+            Metric::MaxF => "max_f",
+            Metric::Agreement => "agreement",
         }
     }
 
@@ -112,6 +131,8 @@ impl Metric {
             Metric::Dsp => "DSP slices",
             Metric::Bram36 => "BRAM (36 kbit tiles)",
             Metric::Uram => "URAM blocks",
+            Metric::MaxF => "BEV MaxF, fixed point (fraction)",
+            Metric::Agreement => "fixed/float class agreement (fraction)",
         }
     }
 
@@ -153,6 +174,7 @@ pub struct Axis {
 pub struct ValidateSpec {
     pub picks: usize,
     pub scans: Option<String>,
+    pub calib: Option<String>,
     pub weights: Option<String>,
 }
 
@@ -288,6 +310,19 @@ impl SweepSpec {
                 }
             }
         }
+        for (k, v) in [
+            ("min_max_f", c.min_max_f),
+            ("min_agreement", c.min_agreement),
+        ] {
+            if let Some(x) = v {
+                if !(0.0..=1.0).contains(&x) {
+                    return Err(at(
+                        &format!("constraints.{k}"),
+                        format!("must be a fraction from 0 to 1, got {x}"),
+                    ));
+                }
+            }
+        }
 
         let objectives = match raw.objectives {
             None => vec![
@@ -351,9 +386,17 @@ impl SweepSpec {
             validate: ValidateSpec {
                 picks: rv.picks,
                 scans: rv.scans,
-                weights: rv.weights,
+                calib: rv.calib,
+                weights: rv.weights.map(|w| dir.join(w).display().to_string()),
             },
         })
+    }
+
+    /// Whether any objective or constraint needs the bit-accurate validation of every point.
+    pub fn needs_accuracy(&self) -> bool {
+        self.objectives.iter().any(|o| o.metric.is_accuracy())
+            || self.constraints.min_max_f.is_some()
+            || self.constraints.min_agreement.is_some()
     }
 
     /// Points in the cartesian product of the axes (saturating; compared against --max-points).

@@ -22,10 +22,20 @@ pub struct PointSummary {
     pub resources: Resources,
     pub utilization: Resources,
     pub cycles: u64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
     pub latency_ms: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
     pub fps: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
     pub gops: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
     pub dsp_efficiency: f64,
+    /// BEV MaxF of the fixed-point datapath and its class agreement with the float
+    /// reference (null unless the sweep validates).
+    #[serde(default = "nan", deserialize_with = "crate::util::serde_f64::nullable")]
+    pub max_f: f64,
+    #[serde(default = "nan", deserialize_with = "crate::util::serde_f64::nullable")]
+    pub agreement: f64,
     pub fits: bool,
     pub feasible: bool,
     pub violations: String,
@@ -65,6 +75,8 @@ impl PointSummary {
             fps: r.fps,
             gops: r.gops,
             dsp_efficiency: r.dsp_efficiency,
+            max_f: r.max_f,
+            agreement: r.agreement,
             fits: r.fits,
             feasible: r.feasible(),
             violations: r.violation_list(),
@@ -76,8 +88,9 @@ impl PointSummary {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Dominator {
     pub index: u64,
-    /// Relative change against the paper's design for each objective metric, in %.
-    pub change_pct: BTreeMap<String, f64>,
+    /// Relative change against the paper's design for each objective metric, in % (null
+    /// when the metric was not measured).
+    pub change_pct: BTreeMap<String, Option<f64>>,
 }
 
 /// The paper's design against the sweep.
@@ -161,7 +174,51 @@ pub struct Summary {
     pub per_layer: Vec<LayerCycles>,
     /// Bit-accurate validation of the best front points, when asked for.
     #[serde(default)]
-    pub validation: Vec<serde_json::Value>,
+    pub validation: Vec<Pick>,
+    /// Every arithmetic validated (accuracy is shared by the points with that arithmetic).
+    #[serde(default)]
+    pub accuracy: Vec<super::accuracy::Entry>,
+    /// Which scans and weights the validation used.
+    #[serde(default)]
+    pub accuracy_source: String,
+}
+
+/// A validated pick of the front.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pick {
+    pub point: PointSummary,
+    pub accuracy: super::accuracy::Accuracy,
+}
+
+/// Validates the `k` best front points (by the first objective, ties by the others).
+pub fn validate_picks(
+    spec: &SweepSpec,
+    o: &Outcome,
+    k: usize,
+    cache: &mut super::accuracy::Cache,
+) -> crate::error::Result<Vec<Pick>> {
+    let mut front = o.front.clone();
+    front.sort_by(|a, b| {
+        let ka = a.key(&spec.objectives);
+        let kb = b.key(&spec.objectives);
+        ka.iter()
+            .zip(&kb)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|c| c.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(a.index.cmp(&b.index))
+    });
+    front
+        .iter()
+        .take(k)
+        .map(|r| {
+            let accuracy = cache.get(&record::point_at(spec, r.index))?;
+            Ok(Pick {
+                point: PointSummary::from_record(spec, r, format!("pick #{}", r.index)),
+                accuracy,
+            })
+        })
+        .collect()
 }
 
 /// Front points listed in summary.json.
@@ -191,10 +248,21 @@ pub fn per_layer(plan: &Plan) -> Vec<LayerCycles> {
         .collect()
 }
 
-fn paper_standing(spec: &SweepSpec, o: &Outcome) -> Option<PaperStanding> {
+fn nan() -> f64 {
+    f64::NAN
+}
+
+fn paper_standing(
+    spec: &SweepSpec,
+    o: &Outcome,
+    accuracy: Option<&mut super::accuracy::Cache>,
+) -> crate::error::Result<PaperStanding> {
     let mut dp = DesignPoint::paper();
     dp.target.budget_pct = spec.base.target.budget_pct.clone();
-    let r = record::evaluate_point(&dp, u64::MAX, &spec.constraints);
+    let mut r = record::evaluate_point(&dp, u64::MAX, &spec.constraints);
+    if let Some(c) = accuracy {
+        r.set_accuracy(&c.get(&dp)?, &spec.constraints);
+    }
     let key = r.key(&spec.objectives);
     let n = spec.objectives.len();
     let mut doms: Vec<(f64, Dominator)> = o
@@ -202,13 +270,13 @@ fn paper_standing(spec: &SweepSpec, o: &Outcome) -> Option<PaperStanding> {
         .iter()
         .filter(|f| super::pareto::dominates(&f.key(&spec.objectives), &key, n))
         .map(|f| {
-            let change: BTreeMap<String, f64> = spec
+            let change: BTreeMap<String, Option<f64>> = spec
                 .objectives
                 .iter()
                 .map(|ob| {
                     let (a, b) = (f.metric(ob.metric), r.metric(ob.metric));
                     let pct = if b != 0.0 { (a / b - 1.0) * 100.0 } else { 0.0 };
-                    (ob.metric.key().to_string(), pct)
+                    (ob.metric.key().to_string(), pct.is_finite().then_some(pct))
                 })
                 .collect();
             // Most improved: the largest summed improvement over the objectives.
@@ -216,7 +284,7 @@ fn paper_standing(spec: &SweepSpec, o: &Outcome) -> Option<PaperStanding> {
                 .objectives
                 .iter()
                 .map(|ob| {
-                    let c = change[ob.metric.key()];
+                    let c = change[ob.metric.key()].unwrap_or(0.0);
                     if ob.maximize {
                         c
                     } else {
@@ -235,7 +303,7 @@ fn paper_standing(spec: &SweepSpec, o: &Outcome) -> Option<PaperStanding> {
         .collect();
     doms.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.index.cmp(&b.1.index)));
     let paper = crate::reference::paper();
-    Some(PaperStanding {
+    Ok(PaperStanding {
         reported_latency_ms: paper.latency_ms,
         reported_resources: paper.resources,
         model: PointSummary::build(
@@ -283,7 +351,14 @@ fn parts(spec: &SweepSpec) -> Vec<PartLimits> {
 }
 
 /// Builds the summary of a finished sweep.
-pub fn build(spec: &SweepSpec, o: &Outcome) -> Summary {
+/// Builds the summary of a finished sweep; with an accuracy cache it also validates the
+/// `picks` best front points and the paper's design.
+pub fn build(
+    spec: &SweepSpec,
+    o: &Outcome,
+    mut accuracy: Option<&mut super::accuracy::Cache>,
+    picks: usize,
+) -> crate::error::Result<Summary> {
     let best: Vec<Best> = spec
         .objectives
         .iter()
@@ -306,7 +381,13 @@ pub fn build(spec: &SweepSpec, o: &Outcome) -> Summary {
     if let Some(v) = spec.constraints.min_fps {
         constraints.insert("min_fps".into(), v);
     }
-    Summary {
+    if let Some(v) = spec.constraints.min_max_f {
+        constraints.insert("min_max_f".into(), v);
+    }
+    if let Some(v) = spec.constraints.min_agreement {
+        constraints.insert("min_agreement".into(), v);
+    }
+    Ok(Summary {
         name: spec.name.clone(),
         description: spec.description.clone(),
         file: spec.file.clone(),
@@ -349,12 +430,17 @@ pub fn build(spec: &SweepSpec, o: &Outcome) -> Summary {
             .take(FRONT_IN_JSON)
             .map(|r| PointSummary::from_record(spec, r, format!("front #{}", r.index)))
             .collect(),
-        paper: paper_standing(spec, o),
+        paper: Some(paper_standing(spec, o, accuracy.as_deref_mut())?),
         parts: parts(spec),
         per_layer_point,
         per_layer,
-        validation: Vec::new(),
-    }
+        validation: match accuracy.as_deref_mut() {
+            Some(c) => validate_picks(spec, o, picks, c)?,
+            None => Vec::new(),
+        },
+        accuracy: accuracy.as_ref().map(|c| c.entries()).unwrap_or_default(),
+        accuracy_source: accuracy.as_ref().map(|c| c.describe()).unwrap_or_default(),
+    })
 }
 
 /// The metric keys a summary's objectives use, parsed back.

@@ -72,12 +72,44 @@ fn better(a: &Record, b: &Record, first: usize, objectives: &[super::spec::Objec
     false
 }
 
+/// Adds the accuracy of each record's arithmetic, validating the arithmetics not seen yet.
+fn add_accuracy(
+    spec: &SweepSpec,
+    records: &mut [Record],
+    cache: &mut super::accuracy::Cache,
+) -> Result<()> {
+    let keyed: Vec<(String, u64)> = records
+        .par_iter()
+        .map(|r| {
+            let dp = record::point_at(spec, r.index);
+            (
+                super::accuracy::key(&dp, &crate::arch::Plan::new(&dp)),
+                r.index,
+            )
+        })
+        .collect();
+    let mut by_key: BTreeMap<&str, super::accuracy::Accuracy> = BTreeMap::new();
+    for (k, i) in &keyed {
+        if !by_key.contains_key(k.as_str()) {
+            let a = cache.get(&record::point_at(spec, *i))?;
+            by_key.insert(k, a);
+        }
+    }
+    for (r, (k, _)) in records.iter_mut().zip(&keyed) {
+        r.set_accuracy(&by_key[k.as_str()], &spec.constraints);
+    }
+    Ok(())
+}
+
 /// Runs the sweep, feeding `sink` in index order; `progress` is told the points done.
+/// `accuracy` validates each distinct arithmetic (needed when an objective or constraint
+/// is an accuracy figure).
 pub fn run(
     spec: &SweepSpec,
     max_points: u64,
     sink: &mut dyn Sink,
     progress: &dyn Fn(u64),
+    mut accuracy: Option<&mut super::accuracy::Cache>,
 ) -> Result<Outcome> {
     let total = check_size(spec, max_points)?;
     let start = std::time::Instant::now();
@@ -106,6 +138,9 @@ pub fn run(
                     e.count += 1;
                 }
             }
+        }
+        if let Some(cache) = accuracy.as_deref_mut() {
+            add_accuracy(spec, &mut records, cache)?;
         }
         sink.points(spec, &records)?;
         evaluated += records.len() as u64;
@@ -173,6 +208,8 @@ pub fn csv_header(spec: &SweepSpec) -> Vec<String> {
         "fps",
         "gops",
         "dsp_efficiency",
+        "max_f",
+        "agreement",
         "fits",
         "meets_constraints",
         "feasible",
@@ -238,6 +275,13 @@ pub fn csv_row(spec: &SweepSpec, r: &Record, out: &mut String) {
     for v in [r.latency_ms, r.fps, r.gops, r.dsp_efficiency] {
         out.push(',');
         num(out, v);
+    }
+    // Accuracy columns stay empty when the sweep does not validate.
+    for v in [r.max_f, r.agreement] {
+        out.push(',');
+        if v.is_finite() {
+            num(out, v);
+        }
     }
     let _ = writeln!(
         out,
@@ -351,7 +395,7 @@ mod tests {
     fn invalid_points_are_counted_by_field() {
         let s = spec("kernel = [3, 4, 5]\nconv_units = [32, 64]");
         let mut c = Collect(Vec::new());
-        let o = run(&s, 100, &mut c, &|_| {}).unwrap();
+        let o = run(&s, 100, &mut c, &|_| {}, None).unwrap();
         assert_eq!(o.total, 6);
         assert_eq!(o.evaluated, 4);
         assert_eq!(o.invalid["network.kernel"].count, 2);
@@ -373,7 +417,7 @@ mod tests {
     fn front_and_best_match_brute_force() {
         let s = spec("conv_units = [8, 16, 32, 64]\nfilters_per_unit = [1, 2, 4]\nclock_mhz = [200, 350]\npart = [\"xcku115\", \"xcku040\"]");
         let mut c = Collect(Vec::new());
-        let o = run(&s, 1000, &mut c, &|_| {}).unwrap();
+        let o = run(&s, 1000, &mut c, &|_| {}, None).unwrap();
         let pts: Vec<_> =
             c.0.iter()
                 .filter(|r| r.feasible())

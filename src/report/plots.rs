@@ -560,6 +560,132 @@ pub fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) ->
     Ok(())
 }
 
+/// Line series on a linear chart (e.g. accuracy against word width).
+#[derive(Debug, Clone, Default)]
+pub struct Lines {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// (series name, points).
+    pub series: Vec<(String, Vec<(f64, f64)>)>,
+    /// Dashed horizontal references (value, label).
+    pub hlines: Vec<(f64, String)>,
+}
+
+/// Draws line series with markers.
+pub fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, l: &Lines) -> Result<()> {
+    root.fill(&WHITE).map_err(draw_err)?;
+    let pts = l
+        .series
+        .iter()
+        .flat_map(|s| s.1.iter().copied())
+        .filter(|p| p.0.is_finite() && p.1.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    for (y, _) in &l.hlines {
+        if y.is_finite() {
+            y0 = y0.min(*y);
+            y1 = y1.max(*y);
+        }
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    let dx = ((x1 - x0) * 0.05).max(0.5);
+    let dy = ((y1 - y0) * 0.08).max(1e-3);
+    let mut chart = ChartBuilder::on(root)
+        .caption(&l.title, ("sans-serif", 18).into_font())
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(70)
+        .build_cartesian_2d((x0 - dx)..(x1 + dx), (y0 - dy)..(y1 + dy))
+        .map_err(draw_err)?;
+    chart
+        .configure_mesh()
+        .x_desc(l.x_label.clone())
+        .y_desc(l.y_label.clone())
+        .x_label_formatter(&|v| fmt_tick(*v))
+        .y_label_formatter(&|v| format!("{v:.3}"))
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(draw_err)?;
+    for (i, (name, p)) in l.series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let mut p: Vec<(f64, f64)> = p
+            .iter()
+            .copied()
+            .filter(|q| q.0.is_finite() && q.1.is_finite())
+            .collect();
+        p.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart
+            .draw_series(LineSeries::new(p.clone(), color.stroke_width(2)))
+            .map_err(draw_err)?
+            .label(name.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x - 10, y), (x + 10, y)], color.stroke_width(2))
+            });
+        chart
+            .draw_series(p.iter().map(|q| Circle::new(*q, 4, color.filled())))
+            .map_err(draw_err)?;
+    }
+    for (y, label) in &l.hlines {
+        if !y.is_finite() {
+            continue;
+        }
+        let c = RGBColor(120, 120, 120);
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(x0 - dx, *y), (x1 + dx, *y)],
+                8,
+                6,
+                c.stroke_width(1),
+            ))
+            .map_err(draw_err)?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                label.clone(),
+                (x0 - dx * 0.8, *y),
+                ("sans-serif", 13)
+                    .into_font()
+                    .color(&c)
+                    .pos(Pos::new(HPos::Left, VPos::Bottom)),
+            )))
+            .map_err(draw_err)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(200, 200, 200))
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(draw_err)?;
+    Ok(())
+}
+
+/// Draws two line charts side by side.
+pub fn draw_lines_pair<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    a: &Lines,
+    b: &Lines,
+) -> Result<()> {
+    let (l, r) = root.split_horizontally(W / 2);
+    draw_lines(&l, a)?;
+    draw_lines(&r, b)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -148,10 +148,85 @@ pub fn markdown(s: &Summary) -> String {
                     .map(|k| {
                         d.change_pct
                             .get(k)
+                            .copied()
+                            .flatten()
                             .map_or("—".into(), |v| format!("{v:+.1} %"))
                     })
                     .collect();
                 let _ = writeln!(m, "| {} | {} |", d.index, cells.join(" | "));
+            }
+        }
+    }
+    if !s.accuracy.is_empty() || !s.validation.is_empty() {
+        let _ = writeln!(m, "\n## Accuracy (bit-accurate datapath)\n");
+        let _ = writeln!(m, "Validated on {}.", s.accuracy_source);
+        let untrained = s.accuracy.iter().any(|e| !e.accuracy.trained);
+        if untrained {
+            let _ = writeln!(
+                m,
+                "Some networks ran with untrained (He-initialized) weights: their MaxF and AP mean nothing; agreement still measures the datapath."
+            );
+        }
+        let f = |v: f64| {
+            if v.is_finite() {
+                format!("{:.2} %", 100.0 * v)
+            } else {
+                "—".into()
+            }
+        };
+        if !s.validation.is_empty() {
+            let _ = writeln!(m, "\nThe best front points:\n");
+            let _ = writeln!(
+                m,
+                "| point | index | part | latency (ms) | DSP | BRAM36 | agreement | max abs error | MaxF float | MaxF fixed | AP float | AP fixed |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+            );
+            for p in &s.validation {
+                let a = &p.accuracy;
+                let _ = writeln!(
+                    m,
+                    "| {} | {} | {} | {:.3} | {} | {} | {:.3} % | {:.2e} | {} | {} | {} | {} |",
+                    p.point.label,
+                    p.point.index.unwrap_or(0),
+                    p.point.part,
+                    p.point.latency_ms,
+                    amount(p.point.resources.dsp),
+                    amount(p.point.resources.bram36),
+                    100.0 * a.agreement,
+                    a.max_abs_error,
+                    f(a.max_f_float),
+                    f(a.max_f_fixed),
+                    f(a.ap_float),
+                    f(a.ap_fixed)
+                );
+            }
+        }
+        if !s.accuracy.is_empty() {
+            let _ = writeln!(
+                m,
+                "\nEvery arithmetic validated (points with the same arithmetic share it):\n"
+            );
+            let _ = writeln!(
+                m,
+                "| layers | kernel | filters | data bits | weight bits | accumulator bits | agreement | score SQNR (dB) | MaxF float | MaxF fixed | AP fixed | trained |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+            );
+            for e in &s.accuracy {
+                let a = &e.accuracy;
+                let _ = writeln!(
+                    m,
+                    "| {} | {} | {} | {} | {} | {} | {:.3} % | {:.1} | {} | {} | {} | {} |",
+                    e.layers,
+                    e.kernel,
+                    e.filters,
+                    e.data_bits,
+                    e.weight_bits,
+                    e.accumulator_bits,
+                    100.0 * a.agreement,
+                    a.score_sqnr_db,
+                    f(a.max_f_float),
+                    f(a.max_f_fixed),
+                    f(a.ap_fixed),
+                    if a.trained { "yes" } else { "no" }
+                );
             }
         }
     }

@@ -1,7 +1,9 @@
 //! The four plots of a sweep report, drawn from `points.csv`, `pareto.csv` and
 //! `summary.json` — the same code for a sweep that just finished and for `plot DIR`.
 
-use super::plots::{draw_bars, draw_scatter, render_both, Bars, Marker, Scatter, VLine};
+use super::plots::{
+    draw_bars, draw_lines_pair, draw_scatter, render_both, Bars, Lines, Marker, Scatter, VLine,
+};
 use super::table::thousands;
 use crate::dse::summary::Summary;
 use crate::error::{Error, Result};
@@ -410,5 +412,78 @@ pub fn draw(dir: &Path, s: &Summary, cells: &PlotCells, front: &[(f64, f64, f64)
         let l = per_layer(s);
         render_both(dir, "per_layer", |a| draw_bars(a, &l), |a| draw_bars(a, &l))?;
     }
+    if !s.accuracy.is_empty() {
+        let (m, g) = accuracy_vs_bits(s);
+        render_both(
+            dir,
+            "accuracy_vs_bits",
+            |a| draw_lines_pair(a, &m, &g),
+            |a| draw_lines_pair(a, &m, &g),
+        )?;
+    }
     Ok(())
+}
+
+/// MaxF (fixed point) and class agreement against the data width, one line per weight
+/// width (and per network when the sweep varies it); float MaxF as the reference.
+fn accuracy_vs_bits(s: &Summary) -> (Lines, Lines) {
+    use std::collections::BTreeMap;
+    let several_nets = s
+        .accuracy
+        .iter()
+        .map(|e| (e.layers, e.kernel, e.filters, e.accumulator_bits))
+        .collect::<HashSet<_>>()
+        .len()
+        > 1;
+    // Keyed by (network, weight bits) so the series come in numeric order.
+    let mut maxf: BTreeMap<(String, u32), Vec<(f64, f64)>> = BTreeMap::new();
+    let mut agree: BTreeMap<(String, u32), Vec<(f64, f64)>> = BTreeMap::new();
+    let mut floats: BTreeMap<String, f64> = BTreeMap::new();
+    for e in &s.accuracy {
+        let net = if several_nets {
+            format!(
+                "L{} K{} F{} acc {}, ",
+                e.layers, e.kernel, e.filters, e.accumulator_bits
+            )
+        } else {
+            String::new()
+        };
+        let a = &e.accuracy;
+        let k = (net.clone(), e.weight_bits);
+        maxf.entry(k.clone())
+            .or_default()
+            .push((e.data_bits as f64, a.max_f_fixed));
+        agree
+            .entry(k)
+            .or_default()
+            .push((e.data_bits as f64, a.agreement));
+        if a.max_f_float.is_finite() {
+            floats.insert(format!("{net}float reference MaxF"), a.max_f_float);
+        }
+    }
+    let name =
+        |((net, w), v): ((String, u32), Vec<(f64, f64)>)| (format!("{net}{w}-bit weights"), v);
+    let trained = s.accuracy.iter().all(|e| e.accuracy.trained);
+    let m = Lines {
+        title: format!(
+            "BEV MaxF, fixed point{}",
+            if trained {
+                ""
+            } else {
+                " (UNTRAINED weights: meaningless)"
+            }
+        ),
+        x_label: "data bits".into(),
+        y_label: "MaxF (fraction)".into(),
+        series: maxf.into_iter().map(name).collect(),
+        hlines: floats.into_iter().map(|(k, v)| (v, k)).collect(),
+    };
+    let g = Lines {
+        title: "cells where fixed-point class = float class".into(),
+        x_label: "data bits".into(),
+        y_label: "agreement".into(),
+        series: agree.into_iter().map(name).collect(),
+        hlines: vec![(0.999, "99.9 %".into())],
+    };
+    (m, g)
 }

@@ -1,0 +1,255 @@
+//! Accuracy as a design-space figure: the bit-accurate datapath against the float
+//! reference on sample scans, and both against the BEV ground truth (MaxF, AP).
+//!
+//! Accuracy depends only on the network, the arithmetic (data, weight and accumulator
+//! widths, rounding, overflow) and — when a saturating sum can overflow — on how input
+//! channels are grouped (conv_units). Parallelism in filters or pixels, the clock, the
+//! storage and the part change nothing, so a sweep validates each distinct arithmetic once
+//! and every point shares the result.
+
+use crate::arch::Plan;
+use crate::config::DesignPoint;
+use crate::datapath::validate::{self as v, Model, Scan, ScanSource};
+use crate::datapath::Method;
+use crate::error::{Error, Result};
+use crate::nn::{Network, Weights};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// What the validation of one arithmetic found.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Accuracy {
+    /// Fraction of cells whose fixed-point class equals the float class.
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
+    pub agreement: f64,
+    /// Largest |road probability (float) − (fixed)| over all cells.
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
+    pub max_abs_error: f64,
+    /// SQNR of the score layer, dB (∞ when fixed equals float).
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
+    pub score_sqnr_db: f64,
+    /// BEV MaxF and AP of the float reference and of the datapath (NaN without ground truth).
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
+    pub max_f_float: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
+    pub max_f_fixed: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
+    pub ap_float: f64,
+    #[serde(deserialize_with = "crate::util::serde_f64::nullable")]
+    pub ap_fixed: f64,
+    /// Whether the weights were trained (MaxF means nothing otherwise).
+    pub trained: bool,
+}
+
+/// Where validation scans, calibration scans and weights come from.
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub scans: ScanSource,
+    pub calib: ScanSource,
+    /// A weights file used for every network whose shapes it matches.
+    pub weights: Option<PathBuf>,
+    /// Seed of the He initialization for networks without weights.
+    pub seed: u64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            // Held-out seeds, apart from the calibration scans'.
+            scans: ScanSource::Synthetic {
+                count: 4,
+                seed: 5000,
+            },
+            calib: ScanSource::Synthetic {
+                count: 4,
+                seed: 1000,
+            },
+            weights: None,
+            seed: 1,
+        }
+    }
+}
+
+/// The validation options a sweep file asks for (its `[validate]` section), defaults otherwise.
+pub fn options(spec: &super::spec::SweepSpec) -> Result<Options> {
+    let mut o = Options::default();
+    let v = &spec.validate;
+    let bad = |k: &str, m: String| Error::input(&spec.file, m).field(format!("validate.{k}"));
+    if let Some(s) = &v.scans {
+        o.scans = ScanSource::parse(s, 5000).map_err(|m| bad("scans", m))?;
+    }
+    if let Some(s) = &v.calib {
+        o.calib = ScanSource::parse(s, 1000).map_err(|m| bad("calib", m))?;
+    }
+    o.weights = v.weights.as_ref().map(PathBuf::from);
+    Ok(o)
+}
+
+/// The part of a design point accuracy depends on, as a stable text key.
+pub fn key(dp: &DesignPoint, plan: &Plan) -> String {
+    let n = &dp.network;
+    let a = &dp.accelerator;
+    let mut k = format!(
+        "{}x{}x{} L{} K{} F{} C{} d{} w{} acc{} {:?} {:?}",
+        n.rows,
+        n.cols,
+        n.input_channels,
+        n.layers,
+        n.kernel,
+        n.filters,
+        n.classes,
+        a.data_bits,
+        a.weight_bits,
+        a.accumulator_bits,
+        a.rounding,
+        a.overflow
+    );
+    if plan.numerics_depend_on_grouping() {
+        k.push_str(&format!(" units{}", a.conv_units));
+    }
+    k
+}
+
+/// Validations done so far, by key, with the scans loaded once.
+pub struct Cache {
+    opts: Options,
+    scans: Vec<Scan>,
+    calib: Vec<Scan>,
+    file_weights: Option<(PathBuf, Network, Weights)>,
+    results: BTreeMap<String, Entry>,
+}
+
+/// One validated arithmetic: what it is and what it gave.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Entry {
+    pub key: String,
+    pub data_bits: u32,
+    pub weight_bits: u32,
+    pub accumulator_bits: u32,
+    pub layers: u32,
+    pub kernel: u32,
+    pub filters: u32,
+    pub accuracy: Accuracy,
+}
+
+impl Cache {
+    /// Loads (or generates) the scans once.
+    pub fn new(opts: Options) -> Result<Cache> {
+        let scans = v::load_scans(&opts.scans)?;
+        if scans.is_empty() {
+            return Err(Error::Invalid(format!(
+                "{}: no scans",
+                opts.scans.describe()
+            )));
+        }
+        let calib = v::load_scans(&opts.calib)?;
+        Ok(Cache {
+            opts,
+            scans,
+            calib,
+            file_weights: None,
+            results: BTreeMap::new(),
+        })
+    }
+
+    fn weights(&mut self, net: &Network) -> Result<Weights> {
+        if let Some(p) = self.opts.weights.clone() {
+            if let Some((fp, fnet, w)) = &self.file_weights {
+                if *fp == p && fnet == net {
+                    return Ok(w.clone());
+                }
+            }
+            match Weights::load(&p, net) {
+                Ok(w) => {
+                    self.file_weights = Some((p, net.clone(), w.clone()));
+                    return Ok(w);
+                }
+                // A file for another architecture: this network gets untrained weights.
+                Err(Error::Input { .. }) if p.is_file() => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(Weights::he(net, self.opts.seed))
+    }
+
+    /// The accuracy of a design point's arithmetic (validated on first use).
+    pub fn get(&mut self, dp: &DesignPoint) -> Result<Accuracy> {
+        let plan = Plan::new(dp);
+        let k = key(dp, &plan);
+        if let Some(e) = self.results.get(&k) {
+            return Ok(e.accuracy);
+        }
+        let net = Network::from_plan(&plan);
+        let w = self.weights(&net)?;
+        let model = Model::new(&plan, &w, &self.calib, None, Method::MaxAbs)?;
+        let r = v::validate(&model, &self.scans)?;
+        let nan = f64::NAN;
+        let (mff, mfx, apf, apx) = r.metrics.as_ref().map_or((nan, nan, nan, nan), |m| {
+            (m.float.max_f, m.fixed.max_f, m.float.ap, m.fixed.ap)
+        });
+        let a = Accuracy {
+            agreement: r.agreement,
+            max_abs_error: r.max_abs_error,
+            score_sqnr_db: r
+                .layers
+                .last()
+                .and_then(|l| l.sqnr_db)
+                .unwrap_or(f64::INFINITY),
+            max_f_float: mff,
+            max_f_fixed: mfx,
+            ap_float: apf,
+            ap_fixed: apx,
+            trained: w.is_trained(),
+        };
+        let e = Entry {
+            key: k.clone(),
+            data_bits: dp.accelerator.data_bits,
+            weight_bits: dp.accelerator.weight_bits,
+            accumulator_bits: dp.accelerator.accumulator_bits,
+            layers: dp.network.layers,
+            kernel: dp.network.kernel,
+            filters: dp.network.filters,
+            accuracy: a,
+        };
+        self.results.insert(k, e);
+        Ok(a)
+    }
+
+    /// Every validation done, in key order.
+    pub fn entries(&self) -> Vec<Entry> {
+        self.results.values().cloned().collect()
+    }
+
+    pub fn describe(&self) -> String {
+        format!(
+            "{} (calibration: {})",
+            self.opts.scans.describe(),
+            self.opts.calib.describe()
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_ignores_parallelism_unless_saturation_can_act() {
+        let a = DesignPoint::paper();
+        let mut b = a.clone();
+        b.accelerator.conv_units = 16;
+        b.accelerator.filters_per_unit = 8;
+        b.accelerator.clock_mhz = 200.0;
+        assert_eq!(key(&a, &Plan::new(&a)), key(&b, &Plan::new(&b)));
+        let mut c = a.clone();
+        c.accelerator.data_bits = 8;
+        assert_ne!(key(&a, &Plan::new(&a)), key(&c, &Plan::new(&c)));
+        // A 36-bit saturating accumulator can overflow: the grouping matters.
+        let mut d = a.clone();
+        d.accelerator.accumulator_bits = 36;
+        let mut e = d.clone();
+        e.accelerator.conv_units = 16;
+        assert_ne!(key(&d, &Plan::new(&d)), key(&e, &Plan::new(&e)));
+    }
+}
