@@ -255,7 +255,7 @@ impl<'a> Problem<'a> {
                     let a = cache.get(&dp)?;
                     (max_f, agreement) = (a.max_f_fixed, a.agreement);
                     // Accuracy constraints do not depend on the part either.
-                    if c.min_max_f.is_some_and(|m| !(max_f >= m))
+                    if c.min_max_f.is_some_and(|m| max_f.is_nan() || max_f < m)
                         || c.min_agreement.is_some_and(|m| agreement < m)
                     {
                         continue;

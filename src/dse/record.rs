@@ -164,7 +164,9 @@ impl Record {
         self.max_f = a.max_f_fixed;
         self.agreement = a.agreement;
         // A MaxF that could not be measured (no ground truth) fails a MaxF constraint.
-        if c.min_max_f.is_some_and(|m| !(a.max_f_fixed >= m)) {
+        if c.min_max_f
+            .is_some_and(|m| a.max_f_fixed.is_nan() || a.max_f_fixed < m)
+        {
             self.violations |= flag::MAX_F;
         }
         if c.min_agreement.is_some_and(|m| a.agreement < m) {

@@ -162,6 +162,8 @@ pub struct Summary {
     pub invalid_count: u64,
     pub feasible: u64,
     pub front_size: usize,
+    /// Wall time of the evaluation (printed, never written: the report stays deterministic).
+    #[serde(skip)]
     pub seconds: f64,
     pub invalid: Vec<InvalidReason>,
     pub best: Vec<Best>,

@@ -55,14 +55,13 @@ pub fn markdown(s: &Summary) -> String {
     }
     let _ = writeln!(
         m,
-        "From `{}`: {} points ({} evaluated, {} invalid combinations skipped), {} feasible, {} on the Pareto front; {:.2} s.\n",
+        "From `{}`: {} points ({} evaluated, {} invalid combinations skipped), {} feasible, {} on the Pareto front.\n",
         s.file,
         thousands(s.total as f64),
         thousands(s.evaluated as f64),
         thousands(s.invalid_count as f64),
         thousands(s.feasible as f64),
         thousands(s.front_size as f64),
-        s.seconds
     );
     let _ = writeln!(m, "Objectives: {}.", s.objectives.join(", "));
     if !s.constraints.is_empty() {
