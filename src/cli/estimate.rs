@@ -5,26 +5,19 @@ use crate::error::Result;
 use crate::evaluate::evaluate;
 use crate::reference;
 use crate::report::{json, text};
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A design point (TOML), e.g. configs/paper_xcku115.toml.
-    file: PathBuf,
-    /// Estimate on this part instead of the file's target (a name from `devices`, or a part TOML).
-    #[arg(long)]
-    part: Option<String>,
-    /// Speed grade on the part (default: the file's).
-    #[arg(long, allow_hyphen_values = true)]
-    speed_grade: Option<String>,
+    #[command(flatten)]
+    point: super::PointArgs,
     /// table, json or csv (csv: the breakdown, one component per row).
     #[arg(long, value_enum, default_value = "table")]
     format: Format,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let (dp, part) = super::load_point(&a.file, a.part.as_deref(), a.speed_grade.as_deref())?;
+    let (dp, part) = a.point.load()?;
     let ev = evaluate(&dp, part)?;
     let paper = reference::is_paper_design(&dp, &ev.part.name).then(reference::paper);
     match a.format {

@@ -4,26 +4,19 @@ use super::Format;
 use crate::error::Result;
 use crate::evaluate::evaluate;
 use crate::report::{json, text};
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A design point (TOML).
-    file: PathBuf,
-    /// Check against this part instead of the file's target (a name, or a part TOML).
-    #[arg(long)]
-    part: Option<String>,
-    /// Speed grade on the part (default: the file's).
-    #[arg(long, allow_hyphen_values = true)]
-    speed_grade: Option<String>,
+    #[command(flatten)]
+    point: super::PointArgs,
     /// table or json.
     #[arg(long, value_enum, default_value = "table")]
     format: Format,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let (dp, part) = super::load_point(&a.file, a.part.as_deref(), a.speed_grade.as_deref())?;
+    let (dp, part) = a.point.load()?;
     let ev = evaluate(&dp, part)?;
     match a.format {
         Format::Json => {

@@ -72,6 +72,30 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
+/// A design point and the part to judge it on: the arguments of estimate, fit and simulate.
+#[derive(Debug, clap::Args)]
+pub(crate) struct PointArgs {
+    /// A design point (TOML), e.g. configs/paper_xcku115.toml.
+    pub file: std::path::PathBuf,
+    /// Use this part instead of the file's target (a name from `devices`, or a part TOML).
+    #[arg(long)]
+    pub part: Option<String>,
+    /// Speed grade on the part (default: the file's).
+    #[arg(long, allow_hyphen_values = true)]
+    pub speed_grade: Option<String>,
+}
+
+impl PointArgs {
+    /// Loads the design point with the overrides applied.
+    pub fn load(&self) -> Result<(crate::config::DesignPoint, Option<crate::device::Part>)> {
+        load_point(
+            &self.file,
+            self.part.as_deref(),
+            self.speed_grade.as_deref(),
+        )
+    }
+}
+
 /// Loads a design point and applies `--part` / `--speed-grade` overrides.
 pub(crate) fn load_point(
     file: &std::path::Path,

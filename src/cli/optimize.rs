@@ -39,16 +39,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let placement = o.best.and_then(|(i, _)| {
         let dp = point_at(&spec, i);
         let part = crate::device::resolve(&dp.target).ok()?;
-        let b = &dp.target.budget_pct;
-        let limits = part.capacity().map(|k, c| {
-            c * match k {
-                crate::resources::Kind::Lut => b.lut,
-                crate::resources::Kind::Ff => b.ff,
-                crate::resources::Kind::Dsp => b.dsp,
-                crate::resources::Kind::Bram36 => b.bram36,
-                crate::resources::Kind::Uram => b.uram,
-            } / 100.0
-        });
+        let limits = dp.target.budget_pct.limits(&part.capacity());
         place(&crate::arch::Plan::new(&dp), &part, &limits)
     });
     if a.format == Format::Json {

@@ -26,8 +26,8 @@ pub enum SimFormat {
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A design point (TOML), e.g. configs/paper_xcku115.toml.
-    file: PathBuf,
+    #[command(flatten)]
+    point: super::PointArgs,
     /// fast (closed form) or exact (cycle by cycle); both give the same counts.
     #[arg(long, value_enum, default_value = "fast")]
     mode: SimMode,
@@ -37,17 +37,11 @@ pub struct Args {
     /// Write one CSV row per pass (layer, pass, start, end, stalls by cause) to this file.
     #[arg(long)]
     trace: Option<PathBuf>,
-    /// Check the clock against this part instead of the file's target.
-    #[arg(long)]
-    part: Option<String>,
-    /// Speed grade on the part (default: the file's).
-    #[arg(long)]
-    speed_grade: Option<String>,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let (dp, part) = super::load_point(&a.file, a.part.as_deref(), a.speed_grade.as_deref())?;
-    let file = a.file.display().to_string();
+    let (dp, part) = a.point.load()?;
+    let file = a.point.file.display().to_string();
     // A plan that cannot run is the file's fault: say which file.
     sim::check(&crate::arch::Plan::new(&dp)).map_err(|e| Error::input(&file, e.to_string()))?;
     let ev = evaluate(&dp, part)?;

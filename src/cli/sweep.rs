@@ -58,13 +58,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     };
     let (s, dir) = run_to_dir(&spec, &opts)?;
     println!(
-        "{}: {} points, {} evaluated, {} invalid, {} feasible, {} on the Pareto front ({:.2} s)",
+        "{}: {} ({:.2} s)",
         s.name,
-        thousands(s.total as f64),
-        thousands(s.evaluated as f64),
-        thousands(s.invalid_count as f64),
-        thousands(s.feasible as f64),
-        thousands(s.front_size as f64),
+        crate::report::sweep::counts(&s),
         s.seconds
     );
     for r in &s.invalid {

@@ -212,6 +212,25 @@ fn default_pct() -> f64 {
     100.0
 }
 
+impl BudgetPct {
+    /// The percentages as a `Resources` value.
+    pub fn pct(&self) -> crate::resources::Resources {
+        crate::resources::Resources {
+            lut: self.lut,
+            ff: self.ff,
+            dsp: self.dsp,
+            bram36: self.bram36,
+            uram: self.uram,
+        }
+    }
+
+    /// The largest amounts allowed on a part of `capacity`.
+    pub fn limits(&self, capacity: &crate::resources::Resources) -> crate::resources::Resources {
+        let pct = self.pct();
+        capacity.map(|k, c| c * pct.get(k) / 100.0)
+    }
+}
+
 impl Default for BudgetPct {
     fn default() -> Self {
         BudgetPct {

@@ -181,14 +181,7 @@ impl<'a> Problem<'a> {
                 format!("{n_opts} joint engine options exceed the optimizer's limit of {MAX_OPTIONS}; narrow an axis"),
             ));
         }
-        let b = &spec.base.target.budget_pct;
-        let pct = Resources {
-            lut: b.lut,
-            ff: b.ff,
-            dsp: b.dsp,
-            bram36: b.bram36,
-            uram: b.uram,
-        };
+        let budget = &spec.base.target.budget_pct;
         let mut sites = Vec::new();
         for s in 0..n_sites {
             let digits = mixed_radix(spec, s, &site_axes);
@@ -202,7 +195,7 @@ impl<'a> Problem<'a> {
             };
             let cap = part.capacity();
             sites.push(Site {
-                limits: cap.map(|k, c| c * pct.get(k) / 100.0),
+                limits: budget.limits(&cap),
                 part,
                 grade,
                 digits,

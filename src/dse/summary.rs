@@ -327,14 +327,7 @@ fn parts(spec: &SweepSpec) -> Vec<PartLimits> {
     if let Some(a) = spec.axes.iter().find(|a| a.param.short == "part") {
         names = a.values.iter().map(|v| v.to_string()).collect();
     }
-    let b = &spec.base.target.budget_pct;
-    let pct = Resources {
-        lut: b.lut,
-        ff: b.ff,
-        dsp: b.dsp,
-        bram36: b.bram36,
-        uram: b.uram,
-    };
+    let budget = &spec.base.target.budget_pct;
     names
         .iter()
         .filter_map(|n| {
@@ -345,14 +338,13 @@ fn parts(spec: &SweepSpec) -> Vec<PartLimits> {
                 PartLimits {
                     name: p.name.clone(),
                     capacity,
-                    limits: capacity.map(|k, c| c * pct.get(k) / 100.0),
+                    limits: budget.limits(&capacity),
                 }
             })
         })
         .collect()
 }
 
-/// Builds the summary of a finished sweep.
 /// Builds the summary of a finished sweep; with an accuracy cache it also validates the
 /// `picks` best front points and the paper's design.
 pub fn build(

@@ -48,14 +48,8 @@ pub fn check_fit(
     clock_mhz: f64,
 ) -> Fit {
     let capacity = part.capacity();
-    let pct = Resources {
-        lut: budget.lut,
-        ff: budget.ff,
-        dsp: budget.dsp,
-        bram36: budget.bram36,
-        uram: budget.uram,
-    };
-    let limits = capacity.map(|k, cap| cap * pct.get(k) / 100.0);
+    let pct = budget.pct();
+    let limits = budget.limits(&capacity);
     let mut violations = Vec::new();
     for k in Kind::ALL {
         let (u, l) = (used.get(k), limits.get(k));

@@ -45,6 +45,18 @@ fn point_header(axes: &[String]) -> String {
     format!("| {} |\n| {} |", h.join(" | "), sep)
 }
 
+/// "N points (E evaluated, I invalid combinations skipped), F feasible, P on the Pareto front".
+pub fn counts(s: &Summary) -> String {
+    format!(
+        "{} points ({} evaluated, {} invalid combinations skipped), {} feasible, {} on the Pareto front",
+        thousands(s.total as f64),
+        thousands(s.evaluated as f64),
+        thousands(s.invalid_count as f64),
+        thousands(s.feasible as f64),
+        thousands(s.front_size as f64),
+    )
+}
+
 /// `summary.md`.
 pub fn markdown(s: &Summary) -> String {
     let axes: Vec<String> = s.axes.iter().map(|a| a.0.clone()).collect();
@@ -53,16 +65,7 @@ pub fn markdown(s: &Summary) -> String {
     if !s.description.is_empty() {
         let _ = writeln!(m, "{}\n", s.description);
     }
-    let _ = writeln!(
-        m,
-        "From `{}`: {} points ({} evaluated, {} invalid combinations skipped), {} feasible, {} on the Pareto front.\n",
-        s.file,
-        thousands(s.total as f64),
-        thousands(s.evaluated as f64),
-        thousands(s.invalid_count as f64),
-        thousands(s.feasible as f64),
-        thousands(s.front_size as f64),
-    );
+    let _ = writeln!(m, "From `{}`: {}.\n", s.file, counts(s));
     let _ = writeln!(m, "Objectives: {}.", s.objectives.join(", "));
     if !s.constraints.is_empty() {
         let c: Vec<String> = s
