@@ -275,4 +275,28 @@ fn accuracy_objective_validates_each_arithmetic_once() {
     assert!(md.contains("Accuracy (bit-accurate datapath)") && md.contains("untrained"));
     // The redraw reads the summary back (NaN fields included).
     assert!(run(&["plot", out_dir.to_str().unwrap()]).status.success());
+    // The ILP answers the same accuracy question as the sweep.
+    let out = run(&[
+        "optimize",
+        f.to_str().unwrap(),
+        "--objective",
+        "max:agreement",
+        "--format",
+        "json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let o: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let best = s["best"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["objective"] == "maximize agreement")
+        .unwrap()["point"]["agreement"]
+        .as_f64()
+        .unwrap();
+    assert!((o["best"][1].as_f64().unwrap() - best).abs() < 1e-12, "{o}");
 }
