@@ -274,3 +274,45 @@ fn trains_on_a_folder_of_labelled_scans() {
     );
     assert!(load(&toml, &w).normalization.is_some());
 }
+
+/// `validate` and `segment` use the shipped weights for the paper's network and say so;
+/// a design whose network has other shapes gets untrained weights, labelled untrained.
+#[test]
+fn shipped_weights_are_the_default_for_the_paper_network() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let paper = format!("{root}/configs/paper_xcku115.toml");
+    let v = ok(&run(&[
+        "validate",
+        &paper,
+        "--scans",
+        "synthetic:1:5000",
+        "--format",
+        "json",
+    ]));
+    let j: serde_json::Value = serde_json::from_str(&v).unwrap();
+    assert_eq!(j["weights"]["trained"], true, "{v}");
+    let label = j["weights"]["label"].as_str().unwrap();
+    assert!(label.contains("shipped") && label.contains("paper_xcku115.npz"), "{label}");
+    assert!(j["note"].is_null(), "{v}");
+    let d = tempfile::tempdir().unwrap();
+    let other = point(d.path(), "other", 3, 8, 256);
+    let t = ok(&run(&[
+        "validate",
+        other.to_str().unwrap(),
+        "--scans",
+        "synthetic:1:5000",
+    ]));
+    assert!(t.contains("untrained") && !t.contains("shipped"), "{t}");
+    let kitti = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/kitti"));
+    if kitti.join("000000.bin").is_file() {
+        let out = d.path().join("seg");
+        let s = ok(&run(&[
+            "segment",
+            kitti.join("000000.bin").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        assert!(s.contains("shipped") && !s.contains("untrained"), "{s}");
+        assert!(out.join("bev_road.png").is_file());
+    }
+}

@@ -436,3 +436,32 @@ pub fn segment(model: &Model, scan: &Scan) -> Result<Segmentation> {
         bev,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::DesignPoint;
+
+    #[test]
+    fn shipped_weights_fit_only_the_paper_network() {
+        let paper = Network::from_plan(&Plan::new(&DesignPoint::paper()));
+        let w = shipped_weights(&paper).expect("the shipped weights load for the paper");
+        assert!(w.is_trained() && w.normalization.is_some());
+        assert!(w.label().contains(SHIPPED_PAPER_NAME));
+        // Any arithmetic: the same network.
+        let mut dp = DesignPoint::paper();
+        dp.accelerator.data_bits = 8;
+        dp.accelerator.weight_bits = 8;
+        dp.accelerator.accumulator_bits = 24;
+        assert!(shipped_weights(&Network::from_plan(&Plan::new(&dp))).is_some());
+        // Other layer shapes or another window: untrained defaults.
+        let mut dp = DesignPoint::paper();
+        dp.network.filters = 32;
+        let n = Network::from_plan(&Plan::new(&dp));
+        assert!(shipped_weights(&n).is_none() && !default_weights(&n, 1).is_trained());
+        let mut dp = DesignPoint::paper();
+        dp.network.cols = 128;
+        assert!(shipped_weights(&Network::from_plan(&Plan::new(&dp))).is_none());
+    }
+}
+
