@@ -153,7 +153,11 @@ fn validate_json_has_the_design_keys_and_quant_round_trips() {
     assert!(j["max_f"]["float"].is_number() && j["ap"]["fixed"].is_number());
     assert_eq!(j["weights"]["trained"], false);
     assert!(j["note"].as_str().unwrap().contains("MaxF"));
-    assert_eq!(j["sqnr_db"].as_array().unwrap().len(), 3);
+    // One figure for the score layer (the last of the per-layer list), finite here.
+    let per_layer = j["sqnr_db_per_layer"].as_array().unwrap();
+    assert_eq!(per_layer.len(), 3);
+    assert!(j["sqnr_db"].as_f64().unwrap() > 0.0);
+    assert_eq!(j["sqnr_db"], per_layer[2]);
     // The stored formats give the same result without calibrating again.
     let a2 = args(&["--quant", q.to_str().unwrap()]);
     let o2 = run(&a2.iter().map(String::as_str).collect::<Vec<_>>());

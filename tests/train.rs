@@ -292,7 +292,10 @@ fn shipped_weights_are_the_default_for_the_paper_network() {
     let j: serde_json::Value = serde_json::from_str(&v).unwrap();
     assert_eq!(j["weights"]["trained"], true, "{v}");
     let label = j["weights"]["label"].as_str().unwrap();
-    assert!(label.contains("shipped") && label.contains("paper_xcku115.npz"), "{label}");
+    assert!(
+        label.contains("shipped") && label.contains("paper_xcku115.npz"),
+        "{label}"
+    );
     assert!(j["note"].is_null(), "{v}");
     let d = tempfile::tempdir().unwrap();
     let other = point(d.path(), "other", 3, 8, 256);

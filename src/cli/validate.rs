@@ -131,7 +131,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 "agreement": r.agreement,
                 "max_abs_error": r.max_abs_error,
                 "mean_abs_error": r.mean_abs_error,
-                "sqnr_db": r.layers.iter().map(|l| l.sqnr_db).collect::<Vec<_>>(),
+                // The score layer's SQNR (null when fixed equals float), then every layer's.
+                "sqnr_db": r.layers.last().and_then(|l| l.sqnr_db),
+                "sqnr_db_per_layer": r.layers.iter().map(|l| l.sqnr_db).collect::<Vec<_>>(),
                 "saturated": r.layers.iter().map(|l| l.saturated).collect::<Vec<_>>(),
                 "input_saturated": r.input_saturated,
                 "per_layer": r.layers,

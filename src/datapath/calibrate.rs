@@ -112,32 +112,58 @@ fn range_of(values: &mut [f32], method: Method) -> f64 {
     }
 }
 
-/// Calibrates the formats of every layer on `scans` (float inputs, H × W × C).
-pub fn calibrate(plan: &Plan, weights: &Weights, scans: &[Tensor], method: Method) -> Quantization {
-    let net = Network::from_plan(plan);
-    let db = plan.arith.data_bits;
-    let wb = plan.arith.weight_bits;
+/// The activation ranges the float reference produces on calibration scans: they do not
+/// depend on any word width, so one measurement serves every arithmetic of a network.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ranges {
+    pub method: Method,
+    /// Scans the ranges were measured on.
+    pub scans: usize,
+    /// The network input's range.
+    pub input: f64,
+    /// Each layer's output range.
+    pub layers: Vec<f64>,
+}
+
+/// Measures the ranges of the network input and of every layer's output on `scans` (float
+/// inputs, H × W × C).
+pub fn ranges(net: &Network, weights: &Weights, scans: &[Tensor], method: Method) -> Ranges {
     let mut inputs: Vec<f32> = scans.iter().flat_map(|s| s.data.iter().copied()).collect();
-    let input_frac = frac_bits(range_of(&mut inputs, method), db);
+    let input = range_of(&mut inputs, method);
     drop(inputs);
     // The largest |v| of each layer's output for max-abs; all values for a percentile.
     let n = net.layers.len();
-    let mut ranges = vec![0.0f64; n];
+    let mut layers = vec![0.0f64; n];
     let mut all: Vec<Vec<f32>> = vec![Vec::new(); n];
     for s in scans {
-        let fw = forward(&net, weights, s, true);
+        let fw = forward(net, weights, s, true);
         for (i, t) in fw.layers.iter().enumerate() {
             match method {
-                Method::MaxAbs => ranges[i] = ranges[i].max(range_of(&mut t.data.clone(), method)),
+                Method::MaxAbs => layers[i] = layers[i].max(range_of(&mut t.data.clone(), method)),
                 Method::Percentile(_) => all[i].extend_from_slice(&t.data),
             }
         }
     }
     if let Method::Percentile(_) = method {
-        for (r, v) in ranges.iter_mut().zip(all.iter_mut()) {
+        for (r, v) in layers.iter_mut().zip(all.iter_mut()) {
             *r = range_of(v, method);
         }
     }
+    Ranges {
+        method,
+        scans: scans.len(),
+        input,
+        layers,
+    }
+}
+
+/// The formats of every layer for the plan's word widths: each range at the most
+/// fractional bits that hold it; weights at their own max-abs.
+pub fn formats(plan: &Plan, weights: &Weights, r: &Ranges) -> Quantization {
+    let net = Network::from_plan(plan);
+    let db = plan.arith.data_bits;
+    let wb = plan.arith.weight_bits;
+    let input_frac = frac_bits(r.input, db);
     let mut prev = input_frac;
     let layers = net
         .layers
@@ -146,7 +172,7 @@ pub fn calibrate(plan: &Plan, weights: &Weights, scans: &[Tensor], method: Metho
         .enumerate()
         .map(|(i, (l, lw))| {
             let wmax = lw.weight.iter().fold(0.0f32, |m, v| m.max(v.abs())) as f64;
-            let out = frac_bits(ranges[i], db);
+            let out = frac_bits(r.layers[i], db);
             let q = LayerQuant {
                 layer: l.index as u32,
                 input_frac: prev,
@@ -160,11 +186,17 @@ pub fn calibrate(plan: &Plan, weights: &Weights, scans: &[Tensor], method: Metho
     Quantization {
         data_bits: db,
         weight_bits: wb,
-        method: method.name(),
-        calibration_scans: scans.len(),
+        method: r.method.name(),
+        calibration_scans: r.scans,
         input_frac,
         layers,
     }
+}
+
+/// Calibrates the formats of every layer on `scans` (float inputs, H × W × C).
+pub fn calibrate(plan: &Plan, weights: &Weights, scans: &[Tensor], method: Method) -> Quantization {
+    let net = Network::from_plan(plan);
+    formats(plan, weights, &ranges(&net, weights, scans, method))
 }
 
 impl Quantization {

@@ -50,6 +50,7 @@
 pub mod amx;
 pub mod arith;
 pub mod calibrate;
+pub mod compare;
 pub mod fast;
 pub mod reference;
 mod trees;

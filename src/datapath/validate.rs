@@ -1,18 +1,21 @@
 //! Running the float reference and the bit-accurate datapath side by side on LiDAR
-//! scans: the projection the network reads, input normalization, calibration, and the
-//! comparison `validate` reports (class agreement, score errors, per-layer SQNR,
-//! saturation, and the KITTI BEV metrics of both where ground truth exists).
+//! scans: where scans come from, the projection the network reads, input normalization,
+//! calibration, the shipped weights and segmentation; the comparison itself is in
+//! [`super::compare`].
 
-use super::fast::{Datapath, Engine, Method as EngineMethod};
+use super::compare::score_map;
+pub use super::compare::{
+    validate, validate_against, FloatScan, LayerReport, Metrics, Report, BEV_LEVELS,
+};
+use super::fast::{Datapath, Engine};
 use super::{calibrate, Method, QNetwork, Quantization};
 use crate::arch::Plan;
 use crate::error::{Error, Result};
 use crate::lidar::{
-    self, bev::BevMask, hdl64, kitti, metrics, normalize::Normalization, postprocess, projection,
+    self, bev::BevMask, hdl64, kitti, normalize::Normalization, postprocess, projection,
 };
-use crate::nn::{self, forward, Network, Tensor, Weights};
+use crate::nn::{self, Network, Tensor, Weights};
 use ndarray::Array2;
-use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// Where scans come from.
@@ -167,6 +170,9 @@ pub struct Model<'a> {
     pub normalization_source: String,
     pub projection: projection::ProjectionConfig,
     pub quant: Quantization,
+    /// The calibration's activation ranges, when this model calibrated its formats
+    /// (the same for every arithmetic of the network: see `calibrate::formats`).
+    pub ranges: Option<calibrate::Ranges>,
     pub qnet: QNetwork,
 }
 
@@ -213,8 +219,8 @@ impl<'a> Model<'a> {
                 )
             }
         };
-        let quant = match quant {
-            Some(q) => q,
+        let (quant, ranges) = match quant {
+            Some(q) => (q, None),
             None => {
                 if calib.is_empty() {
                     return Err(Error::Invalid(
@@ -225,7 +231,8 @@ impl<'a> Model<'a> {
                     .iter()
                     .map(|s| network_input(&cfg, &normalization, s).1)
                     .collect();
-                calibrate(plan, weights, &inputs, method)
+                let r = calibrate::ranges(&net, weights, &inputs, method);
+                (calibrate::formats(plan, weights, &r), Some(r))
             }
         };
         let qnet = QNetwork::new(plan, weights, &quant)?;
@@ -237,6 +244,7 @@ impl<'a> Model<'a> {
             normalization_source,
             projection: cfg,
             quant,
+            ranges,
             qnet,
         })
     }
@@ -261,157 +269,6 @@ fn network_input(
     let proj = projection::project(&scan.points, cfg);
     let x = norm.apply(&proj);
     (proj, Tensor::from_chw(x.view()))
-}
-
-/// Road probability per cell as a [rows, cols] map.
-fn score_map(scores: &Tensor) -> Array2<f32> {
-    let v = nn::road_scores(scores);
-    Array2::from_shape_vec((scores.h, scores.w), v).expect("h × w scores")
-}
-
-/// Per-layer comparison of the datapath against the float reference.
-#[derive(Debug, Clone, Serialize)]
-pub struct LayerReport {
-    pub layer: u32,
-    /// 10·log10(Σ float² / Σ (float − fixed)²) over all scans, in dB; null when the two agree exactly.
-    pub sqnr_db: Option<f64>,
-    /// Output words the requantization saturated, over all scans.
-    pub saturated: u64,
-    pub outputs: u64,
-    /// How the fast datapath computed the layer (`amx`, `f64`, `i64`, `tree-order`).
-    pub method: String,
-    pub input_frac: i32,
-    pub weight_frac: i32,
-    pub output_frac: i32,
-}
-
-/// KITTI BEV metrics of the float reference and of the datapath.
-#[derive(Debug, Clone, Serialize)]
-pub struct Metrics {
-    pub float: metrics::RoadMetrics,
-    pub fixed: metrics::RoadMetrics,
-    pub scans: usize,
-}
-
-/// What `validate` reports.
-#[derive(Debug, Clone, Serialize)]
-pub struct Report {
-    pub scans: usize,
-    pub cells: u64,
-    /// Fraction of cells whose fixed-point class equals the float class.
-    pub agreement: f64,
-    /// Largest |road probability (float) − road probability (fixed)| over all cells.
-    pub max_abs_error: f64,
-    pub mean_abs_error: f64,
-    pub layers: Vec<LayerReport>,
-    /// Input values the quantization of the scans saturated.
-    pub input_saturated: u64,
-    /// BEV metrics over the scans that have ground truth.
-    pub metrics: Option<Metrics>,
-}
-
-/// Levels of the BEV probability map the metrics are computed on (thresholds l / levels).
-pub const BEV_LEVELS: usize = 16;
-
-/// Runs the float reference and the datapath on every scan and compares them.
-pub fn validate(model: &Model, scans: &[Scan]) -> Result<Report> {
-    let dp = model.datapath();
-    let n = model.net.layers.len();
-    let mut sig = vec![0f64; n];
-    let mut noise = vec![0f64; n];
-    let mut sat = vec![0u64; n];
-    let mut outs = vec![0u64; n];
-    let mut methods: Vec<EngineMethod> = Vec::new();
-    let (mut agree, mut cells, mut max_err, mut sum_err, mut in_sat) =
-        (0u64, 0u64, 0f64, 0f64, 0u64);
-    let mut fs = Vec::new();
-    let mut qs = Vec::new();
-    for s in scans {
-        let (proj, x) = model.input(s);
-        let fw = forward(&model.net, model.weights, &x, true);
-        let (qx, isat) = model.qnet.quantize_input(model.plan, &x);
-        in_sat += isat;
-        let (run, m) = dp.run(&qx, true);
-        if methods.is_empty() {
-            methods = m;
-        }
-        for (i, (ft, qt)) in fw.layers.iter().zip(&run.layers).enumerate() {
-            let scale = (-(qt.frac as f64)).exp2();
-            for (a, b) in ft.data.iter().zip(&qt.data) {
-                let a = *a as f64;
-                let d = a - *b as f64 * scale;
-                sig[i] += a * a;
-                noise[i] += d * d;
-            }
-            sat[i] += run.stats[i].saturated;
-            outs[i] += run.stats[i].outputs;
-        }
-        let fsc = fw.scores();
-        let qsc = run.scores().dequantize();
-        let fc = nn::classes(fsc);
-        let qc = nn::classes(&qsc);
-        agree += fc.iter().zip(&qc).filter(|(a, b)| a == b).count() as u64;
-        cells += fc.len() as u64;
-        let fmap = score_map(fsc);
-        let qmap = score_map(&qsc);
-        for (a, b) in fmap.iter().zip(qmap.iter()) {
-            let d = (*a as f64 - *b as f64).abs();
-            max_err = max_err.max(d);
-            sum_err += d;
-        }
-        if let Some(gt) = &s.gt {
-            fs.push(metrics::Sample::new(
-                postprocess::road_probability_bev(&proj, &fmap, BEV_LEVELS)?,
-                gt.clone(),
-            ));
-            qs.push(metrics::Sample::new(
-                postprocess::road_probability_bev(&proj, &qmap, BEV_LEVELS)?,
-                gt.clone(),
-            ));
-        }
-    }
-    let layers = (0..n)
-        .map(|i| {
-            let lq = &model.quant.layers[i];
-            LayerReport {
-                layer: lq.layer,
-                sqnr_db: (noise[i] > 0.0).then(|| 10.0 * (sig[i] / noise[i]).log10()),
-                saturated: sat[i],
-                outputs: outs[i],
-                method: methods.get(i).map_or("-", |m| m.name()).to_string(),
-                input_frac: lq.input_frac,
-                weight_frac: lq.weight_frac,
-                output_frac: lq.output_frac,
-            }
-        })
-        .collect();
-    let metrics = if fs.is_empty() {
-        None
-    } else {
-        Some(Metrics {
-            float: metrics::evaluate(&fs)?,
-            fixed: metrics::evaluate(&qs)?,
-            scans: fs.len(),
-        })
-    };
-    Ok(Report {
-        scans: scans.len(),
-        cells,
-        agreement: if cells > 0 {
-            agree as f64 / cells as f64
-        } else {
-            1.0
-        },
-        max_abs_error: max_err,
-        mean_abs_error: if cells > 0 {
-            sum_err / cells as f64
-        } else {
-            0.0
-        },
-        layers,
-        input_saturated: in_sat,
-        metrics,
-    })
 }
 
 /// The fixed-point segmentation of one scan.
@@ -464,4 +321,3 @@ mod tests {
         assert!(shipped_weights(&Network::from_plan(&Plan::new(&dp))).is_none());
     }
 }
-

@@ -9,8 +9,8 @@
 
 use crate::arch::Plan;
 use crate::config::DesignPoint;
-use crate::datapath::validate::{self as v, Model, Scan, ScanSource};
-use crate::datapath::Method;
+use crate::datapath::validate::{self as v, FloatScan, Model, Scan, ScanSource};
+use crate::datapath::{calibrate, Method};
 use crate::error::{Error, Result};
 use crate::nn::{Network, Weights};
 use serde::{Deserialize, Serialize};
@@ -86,19 +86,22 @@ pub fn options(spec: &super::spec::SweepSpec) -> Result<Options> {
     Ok(o)
 }
 
+/// The network of a design point (what its weights and float results depend on), as a
+/// stable text key.
+fn network_key(dp: &DesignPoint) -> String {
+    let n = &dp.network;
+    format!(
+        "{}x{}x{} L{} K{} F{} C{}",
+        n.rows, n.cols, n.input_channels, n.layers, n.kernel, n.filters, n.classes
+    )
+}
+
 /// The part of a design point accuracy depends on, as a stable text key.
 pub fn key(dp: &DesignPoint, plan: &Plan) -> String {
-    let n = &dp.network;
     let a = &dp.accelerator;
     let mut k = format!(
-        "{}x{}x{} L{} K{} F{} C{} d{} w{} acc{} {:?} {:?}",
-        n.rows,
-        n.cols,
-        n.input_channels,
-        n.layers,
-        n.kernel,
-        n.filters,
-        n.classes,
+        "{} d{} w{} acc{} {:?} {:?}",
+        network_key(dp),
         a.data_bits,
         a.weight_bits,
         a.accumulator_bits,
@@ -111,13 +114,22 @@ pub fn key(dp: &DesignPoint, plan: &Plan) -> String {
     k
 }
 
-/// Validations done so far, by key, with the scans loaded once.
+/// Validations done so far, by key, with the scans loaded once and the float side of each
+/// network (weights, calibration ranges, float results on the scans) computed once.
 pub struct Cache {
     opts: Options,
     scans: Vec<Scan>,
     calib: Vec<Scan>,
     file_weights: Option<(PathBuf, Network, Weights)>,
+    networks: BTreeMap<String, FloatSide>,
     results: BTreeMap<String, Entry>,
+}
+
+/// What every arithmetic of one network shares: nothing in it depends on a word width.
+struct FloatSide {
+    weights: Weights,
+    ranges: calibrate::Ranges,
+    floats: Vec<FloatScan>,
 }
 
 /// One validated arithmetic: what it is and what it gave.
@@ -149,6 +161,7 @@ impl Cache {
             scans,
             calib,
             file_weights: None,
+            networks: BTreeMap::new(),
             results: BTreeMap::new(),
         })
     }
@@ -170,7 +183,37 @@ impl Cache {
                 Err(e) => return Err(e),
             }
         }
-        Ok(Weights::he(net, self.opts.seed))
+        Ok(v::default_weights(net, self.opts.seed))
+    }
+
+    /// The float side of a design point's network, computed on first use: calibrated once
+    /// (the ranges hold for any widths) and run once on the validation scans.
+    fn float_side(&mut self, dp: &DesignPoint, plan: &Plan) -> Result<String> {
+        let nk = network_key(dp);
+        if !self.networks.contains_key(&nk) {
+            let net = Network::from_plan(plan);
+            let weights = self.weights(&net)?;
+            let m = Model::new(plan, &weights, &self.calib, None, Method::MaxAbs)?;
+            let floats = self
+                .scans
+                .iter()
+                .map(|s| FloatScan::new(&m, s, false))
+                .collect::<Result<Vec<_>>>()?;
+            let ranges = m
+                .ranges
+                .clone()
+                .expect("a model built without formats calibrates");
+            drop(m);
+            self.networks.insert(
+                nk.clone(),
+                FloatSide {
+                    weights,
+                    ranges,
+                    floats,
+                },
+            );
+        }
+        Ok(nk)
     }
 
     /// The accuracy of a design point's arithmetic (validated on first use).
@@ -180,10 +223,12 @@ impl Cache {
         if let Some(e) = self.results.get(&k) {
             return Ok(e.accuracy);
         }
-        let net = Network::from_plan(&plan);
-        let w = self.weights(&net)?;
-        let model = Model::new(&plan, &w, &self.calib, None, Method::MaxAbs)?;
-        let r = v::validate(&model, &self.scans)?;
+        let nk = self.float_side(dp, &plan)?;
+        let side = &self.networks[&nk];
+        let w = &side.weights;
+        let quant = calibrate::formats(&plan, w, &side.ranges);
+        let model = Model::new(&plan, w, &self.calib, Some(quant), Method::MaxAbs)?;
+        let r = v::validate_against(&model, &side.floats)?;
         let nan = f64::NAN;
         let (mff, mfx, apf, apx) = r.metrics.as_ref().map_or((nan, nan, nan, nan), |m| {
             (m.float.max_f, m.fixed.max_f, m.float.ap, m.fixed.ap)
@@ -251,5 +296,56 @@ mod tests {
         let mut e = d.clone();
         e.accelerator.conv_units = 16;
         assert_ne!(key(&d, &Plan::new(&d)), key(&e, &Plan::new(&e)));
+    }
+
+    /// The cache's shortcut (float results and calibration ranges computed once per
+    /// network, score layer only) gives exactly what a full `validate` of each design gives.
+    #[test]
+    fn cached_float_side_equals_a_full_validation() {
+        let mut base = DesignPoint::paper();
+        base.network.layers = 3;
+        base.network.kernel = 3;
+        base.network.filters = 8;
+        let opts = Options {
+            scans: ScanSource::Synthetic {
+                count: 2,
+                seed: 7000,
+            },
+            calib: ScanSource::Synthetic {
+                count: 1,
+                seed: 7100,
+            },
+            weights: None,
+            seed: 3,
+        };
+        let mut cache = Cache::new(opts.clone()).unwrap();
+        let scans = v::load_scans(&opts.scans).unwrap();
+        let calib = v::load_scans(&opts.calib).unwrap();
+        for (d, w) in [(8, 8), (16, 16), (6, 10)] {
+            let mut dp = base.clone();
+            dp.accelerator.data_bits = d;
+            dp.accelerator.weight_bits = w;
+            let got = cache.get(&dp).unwrap();
+            let plan = Plan::new(&dp);
+            let net = Network::from_plan(&plan);
+            let weights = v::default_weights(&net, 3);
+            let m = Model::new(&plan, &weights, &calib, None, Method::MaxAbs).unwrap();
+            let r = v::validate(&m, &scans).unwrap();
+            let mt = r.metrics.as_ref().unwrap();
+            assert_eq!(got.agreement, r.agreement, "{d}/{w}");
+            assert_eq!(got.max_abs_error, r.max_abs_error, "{d}/{w}");
+            assert_eq!(
+                got.score_sqnr_db,
+                r.layers.last().unwrap().sqnr_db.unwrap_or(f64::INFINITY)
+            );
+            assert_eq!(
+                (got.max_f_float, got.max_f_fixed),
+                (mt.float.max_f, mt.fixed.max_f)
+            );
+            assert_eq!((got.ap_float, got.ap_fixed), (mt.float.ap, mt.fixed.ap));
+        }
+        // One float side for the three arithmetics.
+        assert_eq!(cache.networks.len(), 1);
+        assert_eq!(cache.entries().len(), 3);
     }
 }
