@@ -312,4 +312,12 @@ fn scan_folder_without_scans_is_one_clear_line() {
         "median",
     ]);
     assert_bad_input(&o, &["--calib-method", "max-abs"]);
+    // A file where a folder of scans is expected (say, a calibration file for --calib).
+    let o = run(&[
+        "validate",
+        toml.to_str().unwrap(),
+        "--calib",
+        empty.join("notes.txt").to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, &["notes.txt", "not a folder"]);
 }

@@ -81,7 +81,7 @@ fn load(toml: &Path, w: &Path) -> Weights {
     Weights::load(w, &Network::from_plan(&Plan::new(&dp))).unwrap()
 }
 
-/// Trains 4 layers × 8 filters on 40 synthetic scans and checks the float network on 8
+/// Trains 4 layers × 8 filters on 40 synthetic scans (60 epochs of 10 steps) and checks the float network on 8
 /// held-out scans (seeds 5000…, the training scans are 100000…) through `validate`.
 #[test]
 fn small_network_learns_the_road() {
@@ -94,15 +94,17 @@ fn small_network_learns_the_road() {
         "--scans",
         "synthetic:40",
         "--epochs",
-        "30",
+        "60",
         "--warmup",
         "10",
+        "--lr",
+        "3e-3",
         "--val",
         "none",
         "--out",
         w.to_str().unwrap(),
     ]));
-    assert!(out.contains("epoch 30/30"), "{out}");
+    assert!(out.contains("epoch 60/60"), "{out}");
     let v = ok(&run(&[
         "validate",
         toml.to_str().unwrap(),
@@ -122,7 +124,7 @@ fn small_network_learns_the_road() {
     // The checkpoint and the training curve are beside the weights.
     assert!(d.path().join("w.ckpt.npz").is_file());
     let log = std::fs::read_to_string(d.path().join("w.log.csv")).unwrap();
-    assert_eq!(log.lines().count(), 31, "{log}");
+    assert_eq!(log.lines().count(), 61, "{log}");
 }
 
 /// Same seed → same weights with 1 or 2 threads, and a run stopped after one epoch and

@@ -91,6 +91,12 @@ pub fn load_scans(src: &ScanSource) -> Result<Vec<Scan>> {
                 .collect())
         }
         ScanSource::Dir(dir) => {
+            if dir.is_file() {
+                return Err(Error::input(
+                    dir.display().to_string(),
+                    "a file, not a folder of KITTI .bin scans (or synthetic:N[:SEED])",
+                ));
+            }
             let mut bins: Vec<PathBuf> = std::fs::read_dir(dir)
                 .map_err(|e| Error::io(dir, e))?
                 .filter_map(|e| e.ok().map(|e| e.path()))

@@ -261,9 +261,24 @@ impl Cache {
         Ok(a)
     }
 
-    /// Every validation done, in key order.
+    /// Every validation done, by network, then data, weight and accumulator width (in
+    /// numbers: 6 before 10).
     pub fn entries(&self) -> Vec<Entry> {
-        self.results.values().cloned().collect()
+        let mut v: Vec<Entry> = self.results.values().cloned().collect();
+        v.sort_by(|a, b| {
+            let k = |e: &Entry| {
+                (
+                    e.layers,
+                    e.kernel,
+                    e.filters,
+                    e.data_bits,
+                    e.weight_bits,
+                    e.accumulator_bits,
+                )
+            };
+            k(a).cmp(&k(b)).then_with(|| a.key.cmp(&b.key))
+        });
+        v
     }
 
     pub fn describe(&self) -> String {
@@ -344,8 +359,13 @@ mod tests {
             );
             assert_eq!((got.ap_float, got.ap_fixed), (mt.float.ap, mt.fixed.ap));
         }
-        // One float side for the three arithmetics.
+        // One float side for the three arithmetics; entries in numeric width order.
         assert_eq!(cache.networks.len(), 1);
-        assert_eq!(cache.entries().len(), 3);
+        let widths: Vec<(u32, u32)> = cache
+            .entries()
+            .iter()
+            .map(|e| (e.data_bits, e.weight_bits))
+            .collect();
+        assert_eq!(widths, [(6, 10), (8, 8), (16, 16)]);
     }
 }
