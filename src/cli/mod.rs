@@ -4,6 +4,7 @@
 mod devices;
 mod estimate;
 mod fit;
+mod model_args;
 mod optimize;
 mod plot;
 mod scans;

@@ -1,7 +1,6 @@
 //! `roadseg-dse segment SCAN.bin --out DIR`: the road found by the bit-accurate datapath,
 //! as a BEV picture and over the range image.
 
-use super::validate::{calibration, weights};
 use crate::config::DesignPoint;
 use crate::datapath::validate as v;
 use crate::error::{Error, Result};
@@ -17,24 +16,8 @@ pub struct Args {
     /// The design point (TOML); default: the paper's (configs/paper_xcku115.toml, built in).
     #[arg(long)]
     design: Option<PathBuf>,
-    /// Weights (.npz); default: the shipped trained weights for the paper's network
-    /// (configs/weights/paper_xcku115.npz, built in) when the design's network has their
-    /// shapes, else untrained He-initialized weights.
-    #[arg(long)]
-    weights: Option<PathBuf>,
-    /// Seed of the He initialization when no --weights is given and the shipped weights do
-    /// not fit the design's network.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Fixed-point formats (JSON from `validate --save-quant`) instead of calibrating.
-    #[arg(long)]
-    quant: Option<PathBuf>,
-    /// Calibration scans when no --quant is given: synthetic:N[:SEED] or a folder.
-    #[arg(long, default_value = "synthetic:4:1000")]
-    calib: String,
-    /// max-abs or percentile:P.
-    #[arg(long, default_value = "max-abs")]
-    calib_method: String,
+    #[command(flatten)]
+    model: super::model_args::ModelArgs,
     /// Output folder (created; an existing non-empty one needs --force).
     #[arg(long)]
     out: PathBuf,
@@ -75,16 +58,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
     };
     let plan = crate::arch::Plan::new(&dp);
     let net = crate::nn::Network::from_plan(&plan);
-    let w = weights(a.weights.as_ref(), &net, a.seed)?;
+    let mi = a.model.load(&plan, &net)?;
     let scan = v::read_scan(&a.scan)?;
-    let (calib, quant, method) = calibration(
-        &plan,
-        &a.calib,
-        &a.calib_method,
-        a.quant.as_ref(),
-        w.normalization.is_none(),
-    )?;
-    let model = v::Model::new(&plan, &w, &calib, quant, method)?;
+    let w = &mi.weights;
+    let model = v::Model::new(&plan, w, &mi.calib, mi.quant, mi.method)?;
     let seg = v::segment(&model, &scan)?;
     let scale = a.scale.clamp(1, 16);
     let dir = staged(&a.out, a.force)?;

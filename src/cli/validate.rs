@@ -4,7 +4,6 @@
 
 use super::Format;
 use crate::datapath::validate::{self as v, ScanSource};
-use crate::datapath::{Method, Quantization};
 use crate::error::{Error, Result};
 use crate::evaluate::evaluate;
 use crate::report::{json, table::Table};
@@ -20,63 +19,14 @@ pub struct Args {
     /// folder of KITTI .bin scans (NAME_gt.png beside a scan is its ground truth).
     #[arg(long, default_value = "synthetic:4")]
     scans: String,
-    /// Weights (.npz, PyTorch names conv{i}.weight / conv{i}.bias); default: the shipped
-    /// trained weights for the paper's network (configs/weights/paper_xcku115.npz, built
-    /// in) when the design's network has their shapes, else untrained He-initialized weights.
-    #[arg(long)]
-    weights: Option<PathBuf>,
-    /// Seed of the He initialization when no --weights is given and the shipped weights do
-    /// not fit the design's network.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Fixed-point formats to use (a JSON file from --save-quant) instead of calibrating.
-    #[arg(long)]
-    quant: Option<PathBuf>,
-    /// Calibration scans (formats, and the input normalization when the weights have none).
-    #[arg(long, default_value = "synthetic:4:1000")]
-    calib: String,
-    /// How activation ranges are measured: max-abs or percentile:P.
-    #[arg(long, default_value = "max-abs")]
-    calib_method: String,
+    #[command(flatten)]
+    model: super::model_args::ModelArgs,
     /// Write the fixed-point formats used to this JSON file (to store with the design).
     #[arg(long)]
     save_quant: Option<PathBuf>,
     /// table or json.
     #[arg(long, value_enum, default_value = "table")]
     format: Format,
-}
-
-/// Loads the weights of `--weights`; without it, the shipped trained weights where they
-/// fit the design's network, else He-initialized ones (`validate::default_weights`).
-pub(crate) fn weights(
-    path: Option<&PathBuf>,
-    net: &crate::nn::Network,
-    seed: u64,
-) -> Result<crate::nn::Weights> {
-    match path {
-        Some(p) => crate::nn::Weights::load(p, net),
-        None => Ok(v::default_weights(net, seed)),
-    }
-}
-
-/// Parses --calib-method, --calib and --quant into what `Model::new` takes.
-pub(crate) fn calibration(
-    plan: &crate::arch::Plan,
-    calib: &str,
-    method: &str,
-    quant: Option<&PathBuf>,
-    need_scans: bool,
-) -> Result<(Vec<v::Scan>, Option<Quantization>, Method)> {
-    let method =
-        Method::parse(method).map_err(|m| Error::Invalid(format!("--calib-method {m}")))?;
-    let quant = quant.map(|p| Quantization::load(p, plan)).transpose()?;
-    let src = ScanSource::parse(calib, 1000).map_err(|m| Error::Invalid(format!("--calib {m}")))?;
-    let scans = if quant.is_none() || need_scans {
-        v::load_scans(&src)?
-    } else {
-        Vec::new()
-    };
-    Ok((scans, quant, method))
 }
 
 fn pct(x: f64) -> String {
@@ -93,17 +43,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let ev = evaluate(&dp, None)?;
     let plan = &ev.plan;
     let net = crate::nn::Network::from_plan(plan);
-    let w = weights(a.weights.as_ref(), &net, a.seed)?;
+    let mi = a.model.load(plan, &net)?;
+    let w = &mi.weights;
     let src = ScanSource::parse(&a.scans, 0).map_err(|m| Error::Invalid(format!("--scans {m}")))?;
     let scans = v::load_scans(&src)?;
-    let (calib, quant, method) = calibration(
-        plan,
-        &a.calib,
-        &a.calib_method,
-        a.quant.as_ref(),
-        w.normalization.is_none(),
-    )?;
-    let model = v::Model::new(plan, &w, &calib, quant, method)?;
+    let model = v::Model::new(plan, w, &mi.calib, mi.quant, mi.method)?;
     if let Some(p) = &a.save_quant {
         model.quant.save(p)?;
     }

@@ -90,27 +90,10 @@ pub fn load_scans(src: &ScanSource) -> Result<Vec<Scan>> {
                 })
                 .collect())
         }
-        ScanSource::Dir(dir) => {
-            if dir.is_file() {
-                return Err(Error::input(
-                    dir.display().to_string(),
-                    "a file, not a folder of KITTI .bin scans (or synthetic:N[:SEED])",
-                ));
-            }
-            let mut bins: Vec<PathBuf> = std::fs::read_dir(dir)
-                .map_err(|e| Error::io(dir, e))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "bin") && p.is_file())
-                .collect();
-            bins.sort();
-            if bins.is_empty() {
-                return Err(Error::input(
-                    dir.display().to_string(),
-                    "no .bin scans in this folder",
-                ));
-            }
-            bins.iter().map(|b| read_scan(b)).collect()
-        }
+        ScanSource::Dir(dir) => kitti::bin_files(dir)?
+            .iter()
+            .map(|b| read_scan(b))
+            .collect(),
     }
 }
 

@@ -51,6 +51,30 @@ pub fn reindex(points: &mut [Point]) {
     }
 }
 
+/// The `.bin` scans of a folder, sorted by name; a file instead of a folder, or a folder
+/// without scans, is an error naming it.
+pub fn bin_files(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+    if dir.is_file() {
+        return Err(Error::input(
+            dir.display().to_string(),
+            "a file, not a folder of KITTI .bin scans (or synthetic:N[:SEED])",
+        ));
+    }
+    let mut bins: Vec<std::path::PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "bin") && p.is_file())
+        .collect();
+    bins.sort();
+    if bins.is_empty() {
+        return Err(Error::input(
+            dir.display().to_string(),
+            "no .bin scans in this folder",
+        ));
+    }
+    Ok(bins)
+}
+
 /// Reads a KITTI `.bin` scan. Errors (one line, with the byte offset): empty file, a size
 /// that is not a multiple of 16 bytes, a non-finite value, a file over `MAX_SCAN_BYTES`.
 pub fn read_bin(path: &Path) -> Result<Vec<Point>> {

@@ -19,7 +19,7 @@ use crate::nn::train::loss::IGNORE;
 use crate::nn::{Tensor, ROAD_CLASS};
 use ndarray::{s, Array2};
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The projection window a network trains on and the FOV shift around it.
 #[derive(Debug, Clone, PartialEq)]
@@ -140,23 +140,6 @@ fn synthetic(count: usize, seed: u64) -> Vec<(u64, lidar::Scene, lidar::LabeledS
         .collect()
 }
 
-/// The `.bin` scans of a folder, sorted; zero scans is an error.
-fn bins(dir: &Path) -> Result<Vec<PathBuf>> {
-    let mut bins: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| Error::io(dir, e))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "bin") && p.is_file())
-        .collect();
-    bins.sort();
-    if bins.is_empty() {
-        return Err(Error::input(
-            dir.display().to_string(),
-            "no .bin scans in this folder",
-        ));
-    }
-    Ok(bins)
-}
-
 /// A KITTI scan and the per-point labels beside it (`NAME.label`); training needs them.
 fn labelled(bin: &Path) -> Result<(Vec<kitti::Point>, Vec<Label>)> {
     let pts = kitti::read_bin(bin)?;
@@ -191,7 +174,7 @@ pub fn load_training(src: &ScanSource, win: &Window) -> Result<Vec<TrainScan>> {
                 )
             })
             .collect()),
-        ScanSource::Dir(dir) => bins(dir)?
+        ScanSource::Dir(dir) => kitti::bin_files(dir)?
             .iter()
             .map(|b| {
                 let (p, l) = labelled(b)?;
@@ -236,7 +219,7 @@ pub fn load_eval(src: &ScanSource, win: &Window) -> Result<Vec<EvalScan>> {
                 }
             })
             .collect()),
-        ScanSource::Dir(dir) => bins(dir)?
+        ScanSource::Dir(dir) => kitti::bin_files(dir)?
             .iter()
             .map(|b| {
                 let scan = crate::datapath::validate::read_scan(b)?;
