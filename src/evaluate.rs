@@ -2,7 +2,7 @@
 
 use crate::arch::Plan;
 use crate::config::DesignPoint;
-use crate::device::{self, Part};
+use crate::device::Part;
 use crate::error::{Error, Result};
 use crate::estimate::{self, check_fit, Estimate, Fit};
 use crate::sim::{self, Timing};
@@ -22,7 +22,7 @@ pub struct Evaluation {
 pub fn evaluate(dp: &DesignPoint, part: Option<Part>) -> Result<Evaluation> {
     let part = match part {
         Some(p) => p,
-        None => device::resolve(&dp.target).map_err(Error::Invalid)?,
+        None => dp.target.part().map_err(Error::Invalid)?,
     };
     let grade = part
         .grade(&dp.target.speed_grade)

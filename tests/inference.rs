@@ -4,6 +4,7 @@
 
 use roadseg_dse::arch::Plan;
 use roadseg_dse::config::DesignPoint;
+use roadseg_dse::datapath::compare::validate;
 use roadseg_dse::datapath::validate::{self as v, ScanSource};
 use roadseg_dse::datapath::{fast, reference, Method};
 use roadseg_dse::nn::{Network, Weights};
@@ -81,7 +82,7 @@ fn whole_chain_on_a_small_design_point() {
     assert_eq!(got.layers, want.layers);
     assert_eq!(got.stats, want.stats);
     // And the comparison with the float reference, down to the BEV metrics.
-    let r = v::validate(&model, &scans).unwrap();
+    let r = validate(&model, &scans).unwrap();
     assert_eq!(r.cells, 32 * 64);
     assert!(r.agreement > 0.95, "12-bit agreement {}", r.agreement);
     assert!(
@@ -111,7 +112,7 @@ fn paper_network_16_bit_agrees_on_a_real_kitti_scan() {
     .unwrap();
     let model = v::Model::new(&plan, &w, &calib, None, Method::MaxAbs).unwrap();
     let scan = v::read_scan(&dir.join("000000.bin")).unwrap();
-    let r = v::validate(&model, &[scan]).unwrap();
+    let r = validate(&model, &[scan]).unwrap();
     assert!(r.agreement >= 0.999, "16-bit agreement {}", r.agreement);
 }
 

@@ -38,7 +38,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let o = optimize(&spec, objective)?;
     let placement = o.best.and_then(|(i, _)| {
         let dp = point_at(&spec, i);
-        let part = crate::device::resolve(&dp.target).ok()?;
+        let part = dp.target.part().ok()?;
         let limits = dp.target.budget_pct.limits(&part.capacity());
         place(&crate::arch::Plan::new(&dp), &part, &limits)
     });

@@ -51,7 +51,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if let Some(p) = &a.save_quant {
         model.quant.save(p)?;
     }
-    let r = v::validate(&model, &scans)?;
+    let r = crate::datapath::compare::validate(&model, &scans)?;
     let untrained = !w.is_trained();
     let note = untrained.then_some(
         "untrained weights: the network has never seen a road, so MaxF and AP mean nothing here; agreement, errors and SQNR still measure the datapath",

@@ -1,5 +1,8 @@
 //! Finds where a key sits in TOML text, so that validation errors can name a line.
-//! A light scanner over `[table]` headers and `key =` lines (enough for config files).
+//! A light scanner over `[table]` headers and `key =` lines (enough for config files),
+//! and the strict TOML reader whose errors it locates.
+
+use crate::error::{Error, Location, Result};
 
 /// 1-based line number of a byte offset.
 pub fn line_of_offset(src: &str, offset: usize) -> usize {
@@ -90,6 +93,21 @@ pub fn line_of_key(src: &str, path: &str) -> Option<usize> {
         }
     }
     best.map(|(_, line)| line)
+}
+
+/// Deserializes TOML strictly, turning parser and type errors into one-line errors with line and key.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(src: &str, file: &str) -> Result<T> {
+    toml::from_str::<T>(src).map_err(|e| {
+        let mut err = Error::input(file, e.message().to_string());
+        if let Some(span) = e.span() {
+            let line = line_of_offset(src, span.start);
+            err = err.at(Location::Line(line));
+            if let Some(key) = key_at_line(src, line) {
+                err = err.field(key);
+            }
+        }
+        err
+    })
 }
 
 #[cfg(test)]

@@ -1,10 +1,10 @@
 //! A design point: the network, the accelerator that runs it and the target part,
 //! read from TOML strictly (unknown keys and wrong types are errors with a line).
 
-mod locate;
+pub mod locate;
 mod validate;
 
-pub use locate::{key_at_line, line_of_key, line_of_offset};
+pub use locate::{key_at_line, line_of_key, line_of_offset, parse_toml};
 
 use crate::error::{Error, Location, Result};
 use serde::{Deserialize, Serialize};
@@ -259,6 +259,36 @@ pub struct Target {
     pub custom_part: Option<crate::device::PartSpec>,
 }
 
+impl Target {
+    /// The part this target names: its inline custom part when the names match, else the
+    /// database entry.
+    pub fn part(&self) -> std::result::Result<crate::device::Part, String> {
+        self.part_ref().cloned()
+    }
+
+    /// Like `part`, without copying it.
+    pub fn part_ref(&self) -> std::result::Result<&crate::device::Part, String> {
+        use crate::device::{builtin, lookup};
+        if let Some(c) = &self.custom_part {
+            c.check()?;
+            if c.name.eq_ignore_ascii_case(&self.part) {
+                return Ok(c);
+            }
+        }
+        lookup(&self.part).ok_or_else(|| {
+            format!(
+                "unknown part {:?}; known parts: {} (or describe it in [target.custom_part])",
+                self.part,
+                builtin()
+                    .iter()
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+    }
+}
+
 fn default_grade() -> String {
     "-2".into()
 }
@@ -341,21 +371,6 @@ impl std::fmt::Display for Invalid {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "`{}`: {}", self.field, self.message)
     }
-}
-
-/// Deserializes TOML strictly, turning parser and type errors into one-line errors with line and key.
-pub fn parse_toml<T: serde::de::DeserializeOwned>(src: &str, file: &str) -> Result<T> {
-    toml::from_str::<T>(src).map_err(|e| {
-        let mut err = Error::input(file, e.message().to_string());
-        if let Some(span) = e.span() {
-            let line = line_of_offset(src, span.start);
-            err = err.at(Location::Line(line));
-            if let Some(key) = key_at_line(src, line) {
-                err = err.field(key);
-            }
-        }
-        err
-    })
 }
 
 #[cfg(test)]

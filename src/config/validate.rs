@@ -113,7 +113,7 @@ pub fn design_point(dp: &DesignPoint) -> V {
     ] {
         positive_f(&format!("target.budget_pct.{k}"), v, 100.0, "%")?;
     }
-    let part = crate::device::resolve_ref(t).map_err(|m| Invalid::new("target.part", m))?;
+    let part = t.part_ref().map_err(|m| Invalid::new("target.part", m))?;
     if part.grade(&t.speed_grade).is_none() {
         return Err(Invalid::new(
             "target.speed_grade",

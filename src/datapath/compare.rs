@@ -7,19 +7,11 @@
 use super::fast::{Datapath, Method as EngineMethod};
 use super::validate::{Model, Scan};
 use crate::error::{Error, Result};
-use crate::lidar::{bev::BevMask, metrics, postprocess, projection::Projection};
+use crate::lidar::postprocess::{self, BEV_LEVELS};
+use crate::lidar::{bev::BevMask, metrics, projection::Projection};
 use crate::nn::{self, forward, Tensor};
 use ndarray::Array2;
 use serde::Serialize;
-
-/// Levels of the BEV probability map the metrics are computed on (thresholds l / levels).
-pub const BEV_LEVELS: usize = 16;
-
-/// Road probability per cell as a [rows, cols] map.
-pub(crate) fn score_map(scores: &Tensor) -> Array2<f32> {
-    let v = nn::road_scores(scores);
-    Array2::from_shape_vec((scores.h, scores.w), v).expect("h × w scores")
-}
 
 /// One scan through the float reference: its projection and network input, the float
 /// outputs (every layer's, or the score layer's alone), classes, road map and BEV map.
@@ -42,7 +34,7 @@ impl FloatScan {
     pub fn new(model: &Model, scan: &Scan, keep_all: bool) -> Result<FloatScan> {
         let (projection, input) = model.input(scan);
         let fw = forward(&model.net, model.weights, &input, keep_all);
-        let map = score_map(fw.scores());
+        let map = nn::road_map(fw.scores());
         let classes = nn::classes(fw.scores());
         let bev = match &scan.gt {
             Some(gt) => Some(metrics::Sample::new(
@@ -200,7 +192,7 @@ impl Comparison {
         let qc = nn::classes(&qsc);
         self.agree += f.classes.iter().zip(&qc).filter(|(a, b)| a == b).count() as u64;
         self.cells += qc.len() as u64;
-        let qmap = score_map(&qsc);
+        let qmap = nn::road_map(&qsc);
         for (a, b) in f.map.iter().zip(qmap.iter()) {
             let d = (*a as f64 - *b as f64).abs();
             self.max_err = self.max_err.max(d);

@@ -3,10 +3,6 @@
 //! calibration, the shipped weights and segmentation; the comparison itself is in
 //! [`super::compare`].
 
-use super::compare::score_map;
-pub use super::compare::{
-    validate, validate_against, FloatScan, LayerReport, Metrics, Report, BEV_LEVELS,
-};
 use super::fast::{Datapath, Engine};
 use super::{calibrate, Method, QNetwork, Quantization};
 use crate::arch::Plan;
@@ -274,7 +270,7 @@ pub fn segment(model: &Model, scan: &Scan) -> Result<Segmentation> {
     let (proj, x) = model.input(scan);
     let (qx, _) = model.qnet.quantize_input(model.plan, &x);
     let (run, _) = model.datapath().run(&qx, false);
-    let scores = score_map(&run.scores().dequantize());
+    let scores = nn::road_map(&run.scores().dequantize());
     let bev = postprocess::road_polygon_bev(&proj, &scores)?;
     Ok(Segmentation {
         projection: proj,

@@ -5,7 +5,7 @@ mod db;
 
 pub use db::builtin;
 
-use crate::config::{parse_toml, Target};
+use crate::config::locate::parse_toml;
 use crate::error::{Error, Result};
 use crate::resources::Resources;
 use serde::{Deserialize, Serialize};
@@ -160,32 +160,6 @@ pub fn lookup(name: &str) -> Option<&'static Part> {
     builtin()
         .iter()
         .find(|p| bare(&p.name).eq_ignore_ascii_case(want))
-}
-
-/// The part a target names: its inline custom part when the names match, else the database entry.
-pub fn resolve(t: &Target) -> std::result::Result<Part, String> {
-    resolve_ref(t).cloned()
-}
-
-/// Like `resolve`, without copying the part.
-pub fn resolve_ref(t: &Target) -> std::result::Result<&Part, String> {
-    if let Some(c) = &t.custom_part {
-        c.check()?;
-        if c.name.eq_ignore_ascii_case(&t.part) {
-            return Ok(c);
-        }
-    }
-    lookup(&t.part).ok_or_else(|| {
-        format!(
-            "unknown part {:?}; known parts: {} (or describe it in [target.custom_part])",
-            t.part,
-            builtin()
-                .iter()
-                .map(|p| p.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-    })
 }
 
 /// A part given on the command line: a database name, or a TOML file with a part's fields.

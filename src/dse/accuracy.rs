@@ -9,7 +9,8 @@
 
 use crate::arch::Plan;
 use crate::config::DesignPoint;
-use crate::datapath::validate::{self as v, FloatScan, Model, Scan, ScanSource};
+use crate::datapath::compare::{self, FloatScan};
+use crate::datapath::validate::{self as v, Model, Scan, ScanSource};
 use crate::datapath::{calibrate, Method};
 use crate::error::{Error, Result};
 use crate::nn::{Network, Weights};
@@ -228,7 +229,7 @@ impl Cache {
         let w = &side.weights;
         let quant = calibrate::formats(&plan, w, &side.ranges);
         let model = Model::new(&plan, w, &self.calib, Some(quant), Method::MaxAbs)?;
-        let r = v::validate_against(&model, &side.floats)?;
+        let r = compare::validate_against(&model, &side.floats)?;
         let nan = f64::NAN;
         let (mff, mfx, apf, apx) = r.metrics.as_ref().map_or((nan, nan, nan, nan), |m| {
             (m.float.max_f, m.fixed.max_f, m.float.ap, m.fixed.ap)
@@ -345,7 +346,7 @@ mod tests {
             let net = Network::from_plan(&plan);
             let weights = v::default_weights(&net, 3);
             let m = Model::new(&plan, &weights, &calib, None, Method::MaxAbs).unwrap();
-            let r = v::validate(&m, &scans).unwrap();
+            let r = compare::validate(&m, &scans).unwrap();
             let mt = r.metrics.as_ref().unwrap();
             assert_eq!(got.agreement, r.agreement, "{d}/{w}");
             assert_eq!(got.max_abs_error, r.max_abs_error, "{d}/{w}");

@@ -19,7 +19,7 @@ use super::record::{self, Record};
 use super::spec::{Metric, Objective, SweepSpec};
 use crate::arch::Plan;
 use crate::config::DesignPoint;
-use crate::device::{self, Family, Part, SpeedGrade};
+use crate::device::{Family, Part, SpeedGrade};
 use crate::error::{Error, Result};
 use crate::estimate::estimate;
 use crate::resources::{Kind, Resources};
@@ -187,7 +187,7 @@ impl<'a> Problem<'a> {
             let digits = mixed_radix(spec, s, &site_axes);
             let mut dp = spec.base.clone();
             apply(spec, &mut dp, &digits);
-            let Ok(part) = device::resolve(&dp.target) else {
+            let Ok(part) = dp.target.part() else {
                 continue;
             };
             let Some(grade) = part.grade(&dp.target.speed_grade).cloned() else {

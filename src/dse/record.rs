@@ -5,7 +5,6 @@ use super::pareto::{Key, MAX_OBJECTIVES};
 use super::spec::{Constraints, Metric, Objective, SweepSpec};
 use crate::arch::Plan;
 use crate::config::{DesignPoint, Invalid};
-use crate::device;
 use crate::estimate::{self, check_fit};
 use crate::resources::{Kind, Resources};
 
@@ -114,7 +113,7 @@ pub fn evaluate(spec: &SweepSpec, index: u64) -> Result<Record, Invalid> {
 
 /// Evaluates a validated design point.
 pub fn evaluate_point(dp: &DesignPoint, index: u64, c: &Constraints) -> Record {
-    let part = device::resolve_ref(&dp.target).expect("validated: the part exists");
+    let part = dp.target.part_ref().expect("validated: the part exists");
     let grade = part
         .grade(&dp.target.speed_grade)
         .expect("validated: the grade exists");

@@ -60,7 +60,9 @@ impl PointSummary {
         dp: &DesignPoint,
         r: &Record,
     ) -> PointSummary {
-        let part = crate::device::resolve_ref(&dp.target)
+        let part = dp
+            .target
+            .part_ref()
             .map(|p| p.name.clone())
             .unwrap_or_else(|_| dp.target.part.clone());
         PointSummary {
@@ -333,7 +335,7 @@ fn parts(spec: &SweepSpec) -> Vec<PartLimits> {
         .filter_map(|n| {
             let mut t = spec.base.target.clone();
             t.part = n.clone();
-            crate::device::resolve_ref(&t).ok().map(|p| {
+            t.part_ref().ok().map(|p| {
                 let capacity = p.capacity();
                 PartLimits {
                     name: p.name.clone(),

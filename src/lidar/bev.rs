@@ -103,7 +103,7 @@ impl BevMask {
 
     /// Writes the mask as a KITTI ground-truth PNG (atomic).
     pub fn write_png(&self, path: &Path) -> Result<()> {
-        crate::lidar::images::write_rgb_png(path, COLS as u32, ROWS as u32, &self.to_rgb())
+        crate::util::png::write_rgb_png(path, COLS as u32, ROWS as u32, &self.to_rgb())
     }
 
     /// Reads a KITTI-style ground-truth PNG of 400 × 800 pixels (blue > 0 road, red > 0 valid).

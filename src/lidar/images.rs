@@ -1,30 +1,15 @@
 //! PNG pictures for people: the projection's range, height, intensity and label
 //! channels, BEV masks and BEV point plots. Every file is written atomically.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::lidar::bev;
 use crate::lidar::kitti::Point;
 use crate::lidar::labels::{Label, EMPTY_CELL};
 use crate::lidar::projection::Projection;
-use image::ImageEncoder;
 use ndarray::Array2;
 use std::path::Path;
 
-/// Writes 8-bit RGB pixels (row-major, top row first) as a PNG, atomically.
-pub fn write_rgb_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
-    if rgb.len() != (width as usize) * (height as usize) * 3 {
-        return Err(Error::Invalid(format!(
-            "{}: {} bytes for a {width} × {height} RGB picture",
-            path.display(),
-            rgb.len()
-        )));
-    }
-    crate::util::fsio::write_atomic_with(path, |w| {
-        image::codecs::png::PngEncoder::new(w)
-            .write_image(rgb, width, height, image::ColorType::Rgb8)
-            .map_err(std::io::Error::other)
-    })
-}
+pub use crate::util::png::write_rgb_png;
 
 /// A perceptual blue → green → yellow → red ramp for t in [0, 1] (piecewise-linear
 /// approximation of the "turbo" colormap).

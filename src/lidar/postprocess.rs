@@ -11,6 +11,10 @@ use crate::lidar::kitti::Calib;
 use crate::lidar::projection::Projection;
 use ndarray::Array2;
 
+/// Levels of the soft BEV probability map the road metrics are computed on (thresholds
+/// l / levels of the cell scores, one polygon each).
+pub const BEV_LEVELS: usize = 16;
+
 /// Score at or above which a cell counts as road (scores are probabilities, or 0/1 classes).
 pub const DEFAULT_THRESHOLD: f32 = 0.5;
 

@@ -4,6 +4,7 @@
 //! conservative stepping and bisection), and the return is kept, lost or perturbed per the
 //! sensor model. Points are emitted laser by laser, top laser first: KITTI's file order.
 
+use crate::lidar::bev::{self, BevMask};
 use crate::lidar::hdl64::Sensor;
 use crate::lidar::kitti::Point;
 use crate::lidar::labels::Label;
@@ -422,6 +423,44 @@ pub fn scan(scene: &Scene, sensor: &Sensor, seed: u64) -> LabeledScan {
     }
     crate::lidar::kitti::reindex(&mut s.points);
     s
+}
+
+/// The camera-visible ground truth lives beside the line-of-sight test it is made of (the
+/// scene itself knows nothing of rays).
+impl Scene {
+    /// The BEV road ground truth as KITTI builds it: KITTI's road annotations are drawn in
+    /// camera 2's image and warped to the ground plane (Fritsch, Kuehnl, Geiger 2013), so a
+    /// BEV cell is road only where that camera SEES road. Here: a cell is road when its
+    /// centre is on the road surface and the line of sight from `KITTI_CAMERA2_M` to that
+    /// ground point is free (road behind a car, a building at a corner or a crest is
+    /// non-road, as the car or building pixels are in KITTI's annotation). Valid (evaluated)
+    /// inside the camera's field of view (`camera_half_fov_deg`, from the camera's position).
+    pub fn bev_ground_truth(&self) -> BevMask {
+        let mut m = self.bev_road_surface();
+        let cam = super::scene::KITTI_CAMERA2_M;
+        let half = super::scene::camera_half_fov_deg();
+        let rows: Vec<(Vec<bool>, Vec<bool>)> = (0..bev::ROWS)
+            .into_par_iter()
+            .map(|r| {
+                (0..bev::COLS)
+                    .map(|c| {
+                        let (x, y) = bev::centre(r, c);
+                        let valid = (y - cam[1]).atan2(x - cam[0]).to_degrees().abs() <= half;
+                        let road =
+                            m.road[[r, c]] && line_of_sight(self, cam, [x, y, self.ground(x, y).0]);
+                        (road, valid)
+                    })
+                    .unzip()
+            })
+            .collect();
+        for (r, (road, valid)) in rows.into_iter().enumerate() {
+            for c in 0..bev::COLS {
+                m.road[[r, c]] = road[c];
+                m.valid[[r, c]] = valid[c];
+            }
+        }
+        m
+    }
 }
 
 #[cfg(test)]

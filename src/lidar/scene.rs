@@ -6,10 +6,9 @@
 //! parked and moving cars, poles, trees, hedges and pedestrians. Everything follows from
 //! the seed.
 
-use crate::lidar::bev::{self, BevMask};
+use crate::lidar::bev::BevMask;
 use crate::lidar::labels::Label;
 use crate::lidar::rng::{mix64, Rng};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -404,44 +403,6 @@ impl Scene {
             .fold(0.0, f64::max);
         z += side_max + self.roll_rad.abs() * range + 0.05;
         z
-    }
-
-    /// The BEV road ground truth as KITTI builds it: KITTI's road annotations are drawn in
-    /// camera 2's image and warped to the ground plane (Fritsch, Kuehnl, Geiger 2013), so a
-    /// BEV cell is road only where that camera SEES road. Here: a cell is road when its
-    /// centre is on the road surface and the line of sight from `KITTI_CAMERA2_M` to that
-    /// ground point is free (road behind a car, a building at a corner or a crest is
-    /// non-road, as the car or building pixels are in KITTI's annotation). Valid (evaluated)
-    /// inside the camera's field of view (`camera_half_fov_deg`, from the camera's position).
-    pub fn bev_ground_truth(&self) -> BevMask {
-        let mut m = self.bev_road_surface();
-        let cam = KITTI_CAMERA2_M;
-        let half = camera_half_fov_deg();
-        let rows: Vec<(Vec<bool>, Vec<bool>)> = (0..bev::ROWS)
-            .into_par_iter()
-            .map(|r| {
-                (0..bev::COLS)
-                    .map(|c| {
-                        let (x, y) = bev::centre(r, c);
-                        let valid = (y - cam[1]).atan2(x - cam[0]).to_degrees().abs() <= half;
-                        let road = m.road[[r, c]]
-                            && crate::lidar::raycast::line_of_sight(
-                                self,
-                                cam,
-                                [x, y, self.ground(x, y).0],
-                            );
-                        (road, valid)
-                    })
-                    .unzip()
-            })
-            .collect();
-        for (r, (road, valid)) in rows.into_iter().enumerate() {
-            for c in 0..bev::COLS {
-                m.road[[r, c]] = road[c];
-                m.valid[[r, c]] = valid[c];
-            }
-        }
-        m
     }
 
     /// Every BEV cell whose centre is on the road surface, seen or not (everything valid):
@@ -852,6 +813,7 @@ fn place_objects(scene: &mut Scene, p: &SceneParams, rng: &mut Rng, u_ego: f64) 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lidar::bev;
 
     #[test]
     fn same_seed_same_scene_and_sensor_on_the_road() {

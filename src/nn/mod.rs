@@ -169,6 +169,12 @@ pub fn road_scores(scores: &Tensor) -> Vec<f32> {
         .collect()
 }
 
+/// Road probability of every cell as a [rows, cols] map.
+pub fn road_map(scores: &Tensor) -> ndarray::Array2<f32> {
+    ndarray::Array2::from_shape_vec((scores.h, scores.w), road_scores(scores))
+        .expect("h × w scores")
+}
+
 /// Class (argmax of the logits) of every cell, row-major.
 pub fn classes(scores: &Tensor) -> Vec<u8> {
     (0..scores.h * scores.w)

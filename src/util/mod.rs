@@ -1,4 +1,5 @@
-//! Small helpers shared by every module: atomic file output.
+//! Small helpers shared by every module: atomic file output, PNG output.
 
 pub mod fsio;
+pub mod png;
 pub mod serde_f64;

@@ -4,10 +4,10 @@
 //! trained to get right, before the post-processing).
 
 use super::data::{input, EvalScan};
-use crate::datapath::validate::BEV_LEVELS;
 use crate::error::Result;
 use crate::lidar::bev::BevMask;
 use crate::lidar::labels::{Label, EMPTY_CELL};
+use crate::lidar::postprocess::BEV_LEVELS;
 use crate::lidar::{metrics, postprocess};
 use crate::nn::{forward, road_scores, Network, Weights};
 use ndarray::Array2;
