@@ -8,7 +8,7 @@ use super::fast::{Datapath, Method as EngineMethod};
 use super::validate::{Model, Scan};
 use crate::error::{Error, Result};
 use crate::lidar::postprocess::{self, BEV_LEVELS};
-use crate::lidar::{bev::BevMask, metrics, projection::Projection};
+use crate::lidar::{metrics, projection::Projection};
 use crate::nn::{self, forward, Tensor};
 use ndarray::Array2;
 use serde::Serialize;
@@ -132,8 +132,11 @@ struct Comparison {
     sum_err: f64,
     in_sat: u64,
     scans: usize,
-    fs: Vec<metrics::Sample>,
-    qs: Vec<metrics::Sample>,
+    /// Devkit counts of the float and fixed BEV maps over the scans with ground truth,
+    /// summed as they come (no map is kept).
+    float_counts: metrics::Counts,
+    fixed_counts: metrics::Counts,
+    with_gt: usize,
 }
 
 impl Comparison {
@@ -150,8 +153,9 @@ impl Comparison {
             sum_err: 0.0,
             in_sat: 0,
             scans: 0,
-            fs: Vec::new(),
-            qs: Vec::new(),
+            float_counts: metrics::Counts::default(),
+            fixed_counts: metrics::Counts::default(),
+            with_gt: 0,
         }
     }
 
@@ -199,13 +203,10 @@ impl Comparison {
             self.sum_err += d;
         }
         if let Some(fb) = &f.bev {
-            let gt: &BevMask = &fb.gt;
-            self.fs
-                .push(metrics::Sample::new(fb.prob.clone(), gt.clone()));
-            self.qs.push(metrics::Sample::new(
-                postprocess::road_probability_bev(&f.projection, &qmap, BEV_LEVELS)?,
-                gt.clone(),
-            ));
+            self.float_counts.add(&fb.prob, &fb.gt)?;
+            let qprob = postprocess::road_probability_bev(&f.projection, &qmap, BEV_LEVELS)?;
+            self.fixed_counts.add(&qprob, &fb.gt)?;
+            self.with_gt += 1;
         }
         self.scans += 1;
         Ok(())
@@ -228,13 +229,13 @@ impl Comparison {
                 }
             })
             .collect();
-        let metrics = if self.fs.is_empty() {
+        let metrics = if self.with_gt == 0 {
             None
         } else {
             Some(Metrics {
-                float: metrics::evaluate(&self.fs)?,
-                fixed: metrics::evaluate(&self.qs)?,
-                scans: self.fs.len(),
+                float: metrics::score(&self.float_counts)?,
+                fixed: metrics::score(&self.fixed_counts)?,
+                scans: self.with_gt,
             })
         };
         let cells = self.cells;

@@ -193,7 +193,7 @@ impl Cache {
         let nk = network_key(dp);
         if !self.networks.contains_key(&nk) {
             let net = Network::from_plan(plan);
-            let weights = self.weights(&net)?;
+            let mut weights = self.weights(&net)?;
             let m = Model::new(plan, &weights, &self.calib, None, Method::MaxAbs)?;
             let floats = self
                 .scans
@@ -204,7 +204,11 @@ impl Cache {
                 .ranges
                 .clone()
                 .expect("a model built without formats calibrates");
+            // The normalization fitted on the calibration scans (when the weights bring
+            // none) travels with the weights, so no arithmetic fits it again.
+            let normalization = m.normalization.clone();
             drop(m);
+            weights.normalization.get_or_insert(normalization);
             self.networks.insert(
                 nk.clone(),
                 FloatSide {
@@ -228,7 +232,8 @@ impl Cache {
         let side = &self.networks[&nk];
         let w = &side.weights;
         let quant = calibrate::formats(&plan, w, &side.ranges);
-        let model = Model::new(&plan, w, &self.calib, Some(quant), Method::MaxAbs)?;
+        // Formats and normalization come from the float side: no calibration scan is read here.
+        let model = Model::new(&plan, w, &[], Some(quant), Method::MaxAbs)?;
         let r = compare::validate_against(&model, &side.floats)?;
         let nan = f64::NAN;
         let (mff, mfx, apf, apx) = r.metrics.as_ref().map_or((nan, nan, nan, nan), |m| {
