@@ -18,19 +18,30 @@ fn input(net: &Network) -> Tensor {
     x
 }
 
+/// A plan's network with He weights from `seed`, its input, calibrated on that input,
+/// and the quantized network and input.
+fn quantized(
+    plan: &Plan,
+    seed: u64,
+) -> (
+    Network,
+    Weights,
+    Tensor,
+    datapath::QNetwork,
+    datapath::QTensor,
+) {
+    let net = Network::from_plan(plan);
+    let w = Weights::he(&net, seed);
+    let x = input(&net);
+    let q = datapath::calibrate(plan, &w, std::slice::from_ref(&x), datapath::Method::MaxAbs);
+    let qn = datapath::QNetwork::new(plan, &w, &q).unwrap();
+    let (qx, _) = qn.quantize_input(plan, &x);
+    (net, w, x, qn, qx)
+}
+
 fn paper(c: &mut Criterion) {
     let plan = Plan::new(&DesignPoint::paper());
-    let net = Network::from_plan(&plan);
-    let w = Weights::he(&net, 1);
-    let x = input(&net);
-    let q = datapath::calibrate(
-        &plan,
-        &w,
-        std::slice::from_ref(&x),
-        datapath::Method::MaxAbs,
-    );
-    let qn = datapath::QNetwork::new(&plan, &w, &q).unwrap();
-    let (qx, _) = qn.quantize_input(&plan, &x);
+    let (net, w, x, qn, qx) = quantized(&plan, 1);
     let dp = fast::Datapath::new(&plan, &qn, fast::Engine::Auto);
     let mut g = c.benchmark_group("paper_scan_15.57GMAC");
     g.sample_size(10)
@@ -51,17 +62,7 @@ fn small(c: &mut Criterion) {
     dp.network.filters = 16;
     dp.accelerator.conv_units = 8;
     let plan = Plan::new(&dp);
-    let net = Network::from_plan(&plan);
-    let w = Weights::he(&net, 2);
-    let x = input(&net);
-    let q = datapath::calibrate(
-        &plan,
-        &w,
-        std::slice::from_ref(&x),
-        datapath::Method::MaxAbs,
-    );
-    let qn = datapath::QNetwork::new(&plan, &w, &q).unwrap();
-    let (qx, _) = qn.quantize_input(&plan, &x);
+    let (_, _, _, qn, qx) = quantized(&plan, 2);
     let mut g = c.benchmark_group("small_2_layers");
     g.sample_size(10)
         .measurement_time(Duration::from_secs(2))
